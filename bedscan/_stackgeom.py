@@ -1,0 +1,413 @@
+"""Column wall and tubes from what a stack of sections shows, whatever they look like.
+
+A container can be lighter or darker than the resin and the pellets, thick
+or thin, on any background; tubes can be hollow rings of any colour, filled
+rods of any grey or dark holes. What every such stack has in common is what
+this module uses:
+
+- **The packing changes from section to section; the container and the
+  tubes do not.** Per pixel, the spread of the (colour) values over the
+  sections (:func:`change_map`) is high over the packing and low over the
+  wall, the background and the tubes. The packing is the changing disc; its
+  boundary, walking out from the middle, is the first change-to-still step
+  beyond which the ray stays mostly still (:func:`packing_circle`). A tube
+  crossing the ray is still too, but packing lies beyond it, so it is never
+  taken for the wall, and a thin wall's outer rim (which moves with the
+  slices' shifts and so looks changing) lies beyond the wall's still band.
+  This gives the wall's inner circle to within the slices' shifts,
+  independent of edge polarity and colour.
+- **The wall is one material and the packing's outermost edge.** Each
+  slice's inner wall is then refined on radial profiles of the colour image
+  (:func:`refine_edge_circle`): the norm of the colour derivative, so any
+  polarity and any hue counts, taking the outermost edge standing above the
+  derivative noise within a window that ends just outside the coarse circle
+  (so the wall's outer rim is never reached), and fitting a least-squares
+  circle with outlier rejection.
+- **Tubes are still discs of the known radius inside the changing packing**
+  (:func:`still_discs`): on the change map of the wall-registered slices,
+  a disc template (still inside, changing in an annulus just outside) of the
+  known radius; a tube's score is the 20th percentile of the change round
+  the annulus less the median change inside, over the packing's median change.
+
+Fallback: with fewer than three sections there is no change to see; the
+scan then uses the gradient Hough search of :mod:`bedscan._geometry`,
+which expects the packing brighter than the wall.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+from scipy.signal import fftconvolve
+
+from ._geometry import CircleFit, fit_circle
+
+__all__ = ["change_map", "packing_circle", "wall_steps", "band_roughness", "refine_edge_circle", "still_discs", "StillDisc",
+           "MIN_SECTIONS"]
+
+MIN_SECTIONS = 3
+"""Fewest sections for the change map; fewer use the gradient Hough fallback."""
+
+_MAD = 1.4826
+
+
+def change_map(images: list[np.ndarray], *, shifts: np.ndarray | None = None, scale: int = 1,
+               max_slices: int = 24, mode: str = "std") -> tuple[np.ndarray, np.ndarray]:
+    """Per-pixel spread of the values over the sections, and their mean image.
+
+    The spread is the root-mean-square colour distance from the per-pixel
+    median over the sections (at the output's scale); the mean image is
+    ``(M', N', C)``.
+
+    Parameters
+    ----------
+    images : list of (M, N) or (M, N, 3) float arrays
+    shifts : (P, 2) ndarray, optional
+        ``(dy, dx)`` subtracted from each image's position first (registration).
+    scale : int, optional
+        Reduction factor of the output.
+    max_slices : int, optional
+        At most this many sections, spread evenly over the stack.
+    """
+    n = len(images)
+    pick = np.unique(np.linspace(0, n - 1, min(n, max_slices)).round().astype(int))
+    h, w = images[0].shape[:2]
+    sh, sw = h // scale, w // scale
+    stack = []
+    for k in pick:
+        img = images[k].astype(np.float32)
+        if shifts is not None:
+            m = np.float32([[1, 0, -shifts[k, 1]], [0, 1, -shifts[k, 0]]])
+            img = cv2.warpAffine(img, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        if scale > 1:
+            img = cv2.resize(img, (sw, sh), interpolation=cv2.INTER_AREA)
+        stack.append(img.reshape(sh, sw, -1))
+    a = np.stack(stack)  # (K, sh, sw, C)
+    # the change is measured on the detail (each section less its own smooth light field), so
+    # light that differs from section to section does not make a bright wall look changing
+    sigma = max(sh, sw) / 25.0
+    hp = np.stack([x - cv2.GaussianBlur(x, (0, 0), sigma).reshape(x.shape) for x in a])
+    med = np.median(hp, axis=0)
+    dev = np.sqrt(((hp - med[None]) ** 2).sum(axis=3))  # (K, sh, sw)
+    return np.sqrt((dev ** 2).mean(axis=0)).astype(np.float32), a.mean(axis=0).astype(np.float32)
+
+
+def packing_circle(change: np.ndarray, *, scale: int = 1, n_rays: int = 360,
+                   beyond_max: float = 0.35) -> tuple[tuple[float, float, float], float] | None:
+    """Coarse circle ``(cy, cx, r)`` (full-resolution px) bounding the changing packing.
+
+    Returns ``((cy, cx, r), support)`` (support: share of rays that gave a
+    boundary point consistent with the circle) or None.
+    """
+    g = cv2.GaussianBlur(change, (0, 0), 1.5)
+    t = _otsu(g)
+    mask = g > t
+    n_lab, lab, stats, cents = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    if n_lab < 2:
+        return None
+    big = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    cy, cx = float(cents[big][1]), float(cents[big][0])
+    h, w = mask.shape
+    pts = []
+    for _ in range(2):  # the second pass walks out from the first circle's centre
+        pts = _ray_boundary(mask, cy, cx, n_rays, beyond_max)
+        if len(pts) < n_rays // 6:
+            return None
+        py, px = np.array(pts).T
+        c = _robust_circle(py, px)
+        if c is None:
+            return None
+        cy, cx = c[0], c[1]
+    res = np.abs(np.hypot(py - c[0], px - c[1]) - c[2])
+    support = float(np.count_nonzero(res <= max(2.0, 0.02 * c[2]))) / n_rays
+    f = float(scale)
+    return ((c[0] + 0.5) * f - 0.5, (c[1] + 0.5) * f - 0.5, c[2] * f), support
+
+
+def wall_steps(mean: np.ndarray, cy: float, cx: float, r: float, *, scale: int = 1,
+               start_px: float = 12.0, n_rays: int = 360) -> list[float]:
+    """Candidate radii of the inner wall: colour steps of the mean image's radial profile.
+
+    ``mean`` is the stack's mean image (reduced by ``scale``), ``(cy, cx, r)``
+    the coarse packing circle in full-resolution pixels. The colour is
+    averaged round the circle at every radius (over the rays inside the
+    image) and the steps of that profile from ``r - start_px`` outwards are
+    returned, innermost first, in full-resolution pixels. The changing packing
+    ends a little inside the wall (the layer next to the wall is mostly
+    resin) or, for a wall that contrasts strongly, a little beyond it (its
+    edge moves with the sections' shifts); the steps include the wall's inner
+    edge, its outer rim if seen, and possibly the mixture's rise next to the
+    wall; :func:`refine_edge_circle` on a few sections tells them apart.
+    """
+    f = float(scale)
+    m = mean if mean.ndim == 3 else mean[:, :, None]
+    h, w = m.shape[:2]
+    cys, cxs, rs = (cy + 0.5) / f - 0.5, (cx + 0.5) / f - 0.5, r / f
+    step = 0.25
+    radii = np.arange(0.75 * rs, 1.6 * rs, step)
+    ang = np.linspace(0, 2 * np.pi, n_rays, endpoint=False)
+    sy = cys + np.sin(ang)[:, None] * radii[None, :]
+    sx = cxs + np.cos(ang)[:, None] * radii[None, :]
+    inside = (sy >= 0) & (sy <= h - 1) & (sx >= 0) & (sx <= w - 1)
+    n_in = inside.sum(axis=0)
+    valid = n_in >= n_rays // 4
+    prof = np.zeros((radii.size, m.shape[2]))
+    for ch in range(m.shape[2]):
+        v = cv2.remap(np.ascontiguousarray(m[:, :, ch]), sx.astype(np.float32), sy.astype(np.float32),
+                      cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        prof[:, ch] = np.where(inside, v, 0.0).sum(axis=0) / np.maximum(n_in, 1)
+    last = int(np.argmin(valid)) if not valid.all() else radii.size
+    if last < 16:
+        return []
+    prof = gaussian_filter1d(prof[:last], 0.75 / step, axis=0)
+    d = np.sqrt((np.gradient(prof, step, axis=0) ** 2).sum(axis=1))
+    rad = radii[:last]
+    start = rad >= rs - start_px / f
+    if not start.any():
+        return []
+    top = float(d[start].max())
+    base = float(np.median(d[rad < 0.9 * rs])) if np.any(rad < 0.9 * rs) else 0.0
+    level = max(0.1 * top, 3.0 * base)
+    peaks = np.flatnonzero(start[1:-1] & (d[1:-1] >= d[:-2]) & (d[1:-1] >= d[2:]) & (d[1:-1] >= level)) + 1
+    return [float(rad[p]) * f for p in peaks]
+
+
+def _otsu(values: np.ndarray) -> float:
+    v = values.ravel()
+    hist, edges = np.histogram(v, bins=256)
+    mids = 0.5 * (edges[:-1] + edges[1:])
+    w0 = np.cumsum(hist)
+    w1 = w0[-1] - w0
+    m0 = np.cumsum(hist * mids)
+    mu0 = m0 / np.maximum(w0, 1)
+    mu1 = (m0[-1] - m0) / np.maximum(w1, 1)
+    between = w0 * w1 * (mu0 - mu1) ** 2
+    return float(mids[int(np.argmax(between[:-1]))])
+
+
+def _ray_boundary(mask: np.ndarray, cy: float, cx: float, n_rays: int, beyond_max: float
+                  ) -> list[tuple[float, float]]:
+    """Per ray from (cy, cx): the first changing-to-still step with mostly still beyond it."""
+    h, w = mask.shape
+    length = int(math.hypot(h, w)) + 1
+    t = np.arange(0, length, 0.5)
+    out = []
+    for a in np.linspace(0, 2 * np.pi, n_rays, endpoint=False):
+        ys, xs = cy + t * math.sin(a), cx + t * math.cos(a)
+        ok = (ys >= 0) & (ys <= h - 1) & (xs >= 0) & (xs <= w - 1)
+        m = int(np.count_nonzero(ok))
+        if m < 4:
+            continue
+        v = mask[np.rint(ys[:m]).astype(int), np.rint(xs[:m]).astype(int)]
+        steps = np.flatnonzero(v[:-1] & ~v[1:])
+        tail = np.cumsum(v[::-1])[::-1]  # changing samples from each index to the ray's end
+        for s in steps:
+            rest = m - (s + 1)
+            if rest >= 4 and tail[s + 1] / rest <= beyond_max:
+                out.append((float(ys[s] + 0.25 * math.sin(a)), float(xs[s] + 0.25 * math.cos(a))))
+                break
+    return out
+
+
+def _robust_circle(y: np.ndarray, x: np.ndarray) -> tuple[float, float, float] | None:
+    if y.size < 8:
+        return None
+    c = fit_circle(y, x)
+    for _ in range(5):
+        res = np.hypot(y - c[0], x - c[1]) - c[2]
+        mad = _MAD * float(np.median(np.abs(res - np.median(res))))
+        ok = np.abs(res - np.median(res)) <= max(3.0 * mad, 1.0)
+        if np.count_nonzero(ok) < 8:
+            return None
+        c = fit_circle(y[ok], x[ok], init=c)
+    return c
+
+
+def refine_edge_circle(image: np.ndarray, cy: float, cx: float, r: float, *, inner_px: float,
+                       outer_px: float, pick: str = "outermost", radius: float | None = None,
+                       n_angles: int = 720, level: float | None = None, passes: int = 2,
+                       inlier_px: float = 1.5, k_noise: float = 3.0,
+                       smooth_px: float = 0.0) -> CircleFit | None:
+    """Sub-pixel circle on the colour-derivative norm of radial profiles, any edge polarity.
+
+    Profiles run from ``r - inner_px`` to ``r + outer_px`` on the first pass
+    (``+- 3`` px about the fit on later passes). ``pick`` takes the
+    outermost or innermost local maximum standing above ``level`` (default:
+    ``k_noise`` times the 25th percentile of the derivative norm over the
+    window, and at least 0.3 of the profiles' median strongest edge), or the
+    strongest. ``radius`` holds the radius fixed. ``smooth_px`` is a
+    Gaussian sigma applied to the image first (isotropic, so the circle does
+    not move), for noisy images.
+    """
+    img = image.astype(np.float32)
+    if smooth_px > 0:
+        img = cv2.GaussianBlur(img, (0, 0), smooth_px)
+    if img.ndim == 2:
+        img = img[:, :, None]
+    h, w = img.shape[:2]
+    step = 0.25
+    fit = None
+    lo, hi = r - inner_px, r + outer_px
+    for _ in range(passes):
+        ang = np.linspace(0.0, 2 * np.pi, n_angles, endpoint=False)
+        radii = np.arange(max(lo, 1.0), hi + step / 2, step)
+        if radii.size < 8:
+            return None
+        sy = cy + np.sin(ang)[:, None] * radii[None, :]
+        sx = cx + np.cos(ang)[:, None] * radii[None, :]
+        inside = ((sy >= 0) & (sy <= h - 1) & (sx >= 0) & (sx <= w - 1)).all(axis=1)
+        n_in = int(inside.sum())
+        if n_in < 16:
+            return None
+        mx, my = sx[inside].astype(np.float32), sy[inside].astype(np.float32)
+        sq = np.zeros(mx.shape, np.float64)
+        for ch in range(img.shape[2]):
+            prof = cv2.remap(np.ascontiguousarray(img[:, :, ch]), mx, my, cv2.INTER_LINEAR)
+            d = np.gradient(gaussian_filter1d(prof.astype(np.float64), 0.7 / step, axis=1), step, axis=1)
+            sq += d * d
+        sd = np.sqrt(sq)
+        inner = sd[:, 1:-1]
+        if level is None:
+            # the quiet quarter of the window's samples gives the noise (a blurred edge fills
+            # much of a narrow window, so a median would not); an edge also stands at least
+            # 0.3 of the typical strongest edge of a profile
+            level = max(k_noise * float(np.percentile(inner, 25)),
+                        0.3 * float(np.median(inner.max(axis=1))), 1e-6)
+        if pick == "strongest":
+            k = np.argmax(inner, axis=1) + 1
+            found = inner[np.arange(inner.shape[0]), k - 1] >= level
+        else:
+            peak = (inner >= sd[:, :-2]) & (inner >= sd[:, 2:]) & (inner >= level)
+            found = peak.any(axis=1)
+            if pick == "outermost":
+                k = inner.shape[1] - 1 - np.argmax(peak[:, ::-1], axis=1) + 1
+            else:
+                k = np.argmax(peak, axis=1) + 1
+        rows = np.arange(sd.shape[0])
+        a0, a1, a2 = sd[rows, k - 1], sd[rows, k], sd[rows, k + 1]
+        den = a0 - 2 * a1 + a2
+        off = np.zeros_like(den)
+        np.divide(0.5 * (a0 - a2), den, out=off, where=np.abs(den) > 1e-12)
+        rr = radii[k] + np.clip(off, -0.5, 0.5) * step
+        sel = ang[inside]
+        py, px = (cy + np.sin(sel) * rr)[found], (cx + np.cos(sel) * rr)[found]
+        strength = a1[found]
+        if py.size < 8:
+            return None
+        c = fit_circle(py, px, radius=radius, init=None if radius is None else (cy, cx, radius))
+        for _ in range(4):
+            res = np.hypot(py - c[0], px - c[1]) - c[2]
+            mad = _MAD * float(np.median(np.abs(res - np.median(res))))
+            ok = np.abs(res - np.median(res)) <= max(3.0 * mad, 0.3)
+            if np.count_nonzero(ok) < 8:
+                return None
+            c = fit_circle(py[ok], px[ok], radius=radius, init=c)
+        res = np.hypot(py - c[0], px - c[1]) - c[2]
+        inl = np.abs(res) <= inlier_px
+        if np.count_nonzero(inl) >= 8:
+            c = fit_circle(py[inl], px[inl], radius=radius, init=c)
+            res = np.hypot(py - c[0], px - c[1]) - c[2]
+            inl = np.abs(res) <= inlier_px
+        rms = float(np.sqrt(np.mean(res[inl] ** 2))) if np.any(inl) else float("inf")
+        cy, cx, r = (float(v) for v in c)
+        fit = CircleFit(cy=cy, cx=cx, r=r, rms_px=rms, support=float(np.count_nonzero(inl)) / n_in,
+                        n_points=int(np.count_nonzero(inl)),
+                        strength=float(np.median(strength[inl])) if np.any(inl) else 0.0,
+                        polarity=0.0, level=float(level),
+                        strong_support=float(np.count_nonzero(inl)) / n_in)
+        lo, hi = r - 3.0, r + 3.0
+    return fit
+
+
+def band_roughness(image: np.ndarray, cy: float, cx: float, r: float, *, inner_px: float,
+                   outer_px: float, n_sectors: int = 72) -> float:
+    """How far the band ``r + inner_px .. r + outer_px`` is from one smoothly lit material.
+
+    The band is cut into sectors; each sector's median colour is compared with
+    a smooth function of the angle (a constant and two harmonics per channel:
+    light varies slowly round a circle); returns the 80th percentile of the
+    colour distance. Outside the inner wall lies wall material all round (a
+    small value); outside a ring of pellets near the wall lie resin and, here
+    and there, pellets (a large one).
+    """
+    img = image.astype(np.float32)
+    if img.ndim == 2:
+        img = img[:, :, None]
+    h, w = img.shape[:2]
+    per = 6
+    ang = (np.arange(n_sectors * per) + 0.5) / (n_sectors * per) * 2 * np.pi
+    radii = np.linspace(r + inner_px, r + outer_px, 5)
+    sy = (cy + np.sin(ang)[:, None] * radii[None, :]).astype(np.float32)
+    sx = (cx + np.cos(ang)[:, None] * radii[None, :]).astype(np.float32)
+    ok = ((sy >= 0) & (sy <= h - 1) & (sx >= 0) & (sx <= w - 1)).all(axis=1)
+    ok = ok.reshape(n_sectors, per).all(axis=1)
+    if ok.sum() < n_sectors // 4:
+        return float("inf")
+    med = np.stack([np.median(cv2.remap(np.ascontiguousarray(img[:, :, ch]), sx, sy, cv2.INTER_LINEAR)
+                              .reshape(n_sectors, per * radii.size), axis=1)
+                    for ch in range(img.shape[2])], axis=1)[ok]
+    a = ((np.arange(n_sectors) + 0.5) / n_sectors * 2 * np.pi)[ok]
+    basis = np.column_stack([np.ones_like(a), np.cos(a), np.sin(a), np.cos(2 * a), np.sin(2 * a)])
+    coef, *_ = np.linalg.lstsq(basis, med, rcond=None)
+    res = np.sqrt(((med - basis @ coef) ** 2).sum(axis=1))
+    return float(np.percentile(res, 80))
+
+
+@dataclass(frozen=True)
+class StillDisc:
+    """A still disc of the tube radius inside the changing packing (full-resolution px)."""
+
+    cy: float
+    cx: float
+    score: float
+
+
+def still_discs(change: np.ndarray, centre: tuple[float, float], wall_r: float, tube_r: float,
+                n_max: int, *, scale: int = 1) -> tuple[list[StillDisc], float]:
+    """The ``n_max`` best still discs of radius ``tube_r`` inside the wall, by score.
+
+    ``change`` is the change map of the wall-registered sections, reduced by
+    ``scale``. Returns the discs and the packing's median change.
+    """
+    g = cv2.GaussianBlur(change.astype(np.float32), (0, 0), 1.0).astype(np.float64)
+    rt = tube_r / scale
+    n = int(math.ceil(rt + 7))
+    yy, xx = np.mgrid[-n:n + 1, -n:n + 1]
+    d = np.hypot(yy, xx)
+    disc = (d <= max(rt - 2.0, 1.0)).astype(np.float64)
+    ring = ((d >= rt + 2.0) & (d <= rt + 5.0)).astype(np.float64)
+    kern = ring / ring.sum() - disc / disc.sum()
+    resp = fftconvolve(g, kern[::-1, ::-1], mode="same")
+    h, w = g.shape
+    cy, cx = (centre[0] + 0.5) / scale - 0.5, (centre[1] + 0.5) / scale - 0.5
+    jj, ii = np.mgrid[0:h, 0:w]
+    dist = np.hypot(jj - cy, ii - cx)
+    allowed = dist <= wall_r / scale - rt - 3.0
+    packing = dist <= wall_r / scale - 3.0
+    if not allowed.any():
+        return [], 1.0
+    base = max(float(np.median(g[packing])), 1e-9)
+    work = np.where(allowed, resp, -np.inf)
+    ang = np.linspace(0, 2 * np.pi, 72, endpoint=False)
+    out: list[StillDisc] = []
+    for _ in range(n_max):
+        k = int(np.argmax(work))
+        j, i = divmod(k, w)
+        if not np.isfinite(work[j, i]):
+            break
+        rv = []
+        for rr in (rt + 2.5, rt + 3.5, rt + 4.5):
+            rv.append(cv2.remap(g.astype(np.float32), (i + rr * np.cos(ang)).astype(np.float32)[None, :],
+                                (j + rr * np.sin(ang)).astype(np.float32)[None, :], cv2.INTER_LINEAR,
+                                borderMode=cv2.BORDER_REPLICATE)[0])
+        ring_v = np.mean(rv, axis=0)
+        inside = g[(np.hypot(jj - j, ii - i) <= max(rt - 2.0, 1.0))]
+        score = (float(np.percentile(ring_v, 20)) - float(np.median(inside))) / base
+        out.append(StillDisc(cy=(j + 0.5) * scale - 0.5, cx=(i + 0.5) * scale - 0.5, score=score))
+        work[np.hypot(jj - j, ii - i) < 1.5 * rt] = -np.inf
+    out.sort(key=lambda c: -c.score)
+    return out, base
