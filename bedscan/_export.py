@@ -141,7 +141,7 @@ def pellet_body_mesh(particle: dict[str, Any], *, sections: int = DEFAULT_SECTIO
         exact = math.pi / 6.0 * d ** 3
         mesh.apply_scale((exact / mesh.volume) ** (1.0 / 3.0))
         return mesh, exact
-    from simulate._mesh_shapes import shape_surface_from_description
+    from simulate import shape_surface_from_description
 
     try:
         mesh = shape_surface_from_description(particle)

@@ -25,9 +25,8 @@ from typing import Any, Callable, Literal
 import cv2
 import numpy as np
 
-from compare import INSERT, OUTSIDE, Bed, BedscanError, atomic_path
+from compare import INSERT, OUTSIDE, Bed, BedscanError, __version__, atomic_path
 
-from ._version import __version__
 
 __all__ = ["render", "RenderTruth", "TRUTH_FILE", "PALETTE"]
 

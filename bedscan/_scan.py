@@ -23,14 +23,13 @@ from typing import Any, Callable, Literal, Sequence
 import cv2
 import numpy as np
 
-from compare import Bed, BedError, bulk_voidage, slice_voidage
+from compare import Bed, BedError, __version__, bulk_voidage, slice_voidage
 
 from ._geometry import (CircleFit, coarse_wall, find_tubes, gradient_magnitude, noise_sigma,
                         refine_circle, ring_coverage)
 from ._load import ScanError, Sections, load_sections
 from ._qa import write_qa
 from ._segment import colour_weights, packing_masks, phase_plane, segment_slice
-from ._version import __version__
 
 __all__ = ["scan", "TUBE_COVERAGE_MIN", "TUBE_COVERAGE_REL"]
 

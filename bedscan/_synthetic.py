@@ -16,9 +16,8 @@ import math
 
 import numpy as np
 
-from compare import INSERT, OUTSIDE, SOLID, Bed
+from compare import INSERT, OUTSIDE, SOLID, Bed, __version__
 
-from ._version import __version__
 
 __all__ = ["procedural_bed", "cylinder_bed", "tube_positions_mm"]
 

@@ -2,36 +2,46 @@
 
 Measured and simulated beds meet here as :class:`Bed`; slice, bulk and
 radial voidage are computed by exactly one function each, whatever
-produced the bed.
+produced the bed. ``compare`` is the lowest layer: it imports neither
+``simulate`` nor ``bedscan``.
 """
 
 from ._bed import INSERT, OUTSIDE, PARTICLE_COLUMNS, SOLID, VOID, Bed
+from ._comparison import (BedSummary, CompareError, Comparison, GroupErrors, GroupSummary, compare_beds,
+                          summarize_bed)
 from ._correlations import (VALIDITY, benyahia_oneill_2005_cylinders, benyahia_oneill_2005_spheres,
                             de_klerk_2003_spheres, dixon_1988_cylinders, dixon_1988_spheres,
                             equivalent_volume_diameter, mueller_1992_bulk, mueller_1992_spheres,
                             sphericity_cylinder)
 from ._errors import BedError, BedscanError
-from ._html import ReportFiles, match_reference_bed, write_report
+from ._features import RadialFeature, tube_band_dp, tube_peak, wall_minimum
 from ._io import atomic_path, read_bed, read_bed_header, write_bed, write_bed_streaming
-from ._reference import Reference, data_dir, load_reference, percent_error
-from ._report import (BedSummary, Comparison, CompareError, GroupErrors, GroupSummary, RadialFeature,
-                      compare_beds, tube_band_dp, tube_peak, wall_minimum)
+from ._orientation import Orientation, orientation
+from ._reference import Reference, data_dir, load_reference, match_reference, percent_error
+from ._report import ReportFiles, match_reference_bed, write_report
+from ._validation import (BedRepeats, BedValidation, PlainValidation, ResolutionPoint, Target,
+                          ValidationError, ValidationResult, validation_from_beds)
+from ._validation_report import write_validation
+from ._version import __version__
 from ._voidage import (BulkVoidage, RadialVoidage, SliceVoidage, bed_metrics, bulk_voidage,
                        free_surface_mm, radial_voidage, slice_voidage)
-from ._validate import ValidationError, ValidationResult, run_validation, write_validation
+from ._writers import to_jsonable, write_csv, write_json, write_text
 
 __all__ = [
+    "__version__",
     "Bed", "BedError", "BedscanError", "VOID", "SOLID", "OUTSIDE", "INSERT",
     "PARTICLE_COLUMNS", "read_bed", "read_bed_header", "write_bed", "write_bed_streaming",
-    "atomic_path",
+    "atomic_path", "to_jsonable", "write_text", "write_csv", "write_json",
     "SliceVoidage", "BulkVoidage", "RadialVoidage", "slice_voidage", "bulk_voidage",
     "radial_voidage", "free_surface_mm", "bed_metrics",
-    "Reference", "load_reference", "percent_error", "data_dir",
+    "RadialFeature", "wall_minimum", "tube_peak", "tube_band_dp",
+    "Orientation", "orientation",
+    "Reference", "load_reference", "percent_error", "data_dir", "match_reference",
     "dixon_1988_spheres", "dixon_1988_cylinders", "benyahia_oneill_2005_spheres",
     "benyahia_oneill_2005_cylinders", "de_klerk_2003_spheres", "mueller_1992_spheres",
     "mueller_1992_bulk", "equivalent_volume_diameter", "sphericity_cylinder", "VALIDITY",
-    "compare_beds", "Comparison", "BedSummary", "GroupSummary", "GroupErrors", "RadialFeature",
-    "CompareError", "wall_minimum", "tube_peak", "tube_band_dp", "write_report", "ReportFiles",
-    "match_reference_bed",
-    "run_validation", "write_validation", "ValidationResult", "ValidationError",
+    "compare_beds", "summarize_bed", "Comparison", "BedSummary", "GroupSummary", "GroupErrors",
+    "CompareError", "write_report", "ReportFiles", "match_reference_bed",
+    "validation_from_beds", "BedRepeats", "write_validation", "ValidationResult", "ValidationError",
+    "BedValidation", "PlainValidation", "ResolutionPoint", "Target",
 ]

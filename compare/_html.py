@@ -1,96 +1,32 @@
-"""Report files of a :class:`~compare.Comparison`: CSV tables, JSON and HTML.
+"""The HTML kit of the report pages: style sheet, number formats, tables, figures.
 
-:func:`write_report` writes, each atomically (:func:`compare.atomic_path`):
-
-``metrics.csv``
-    One row per input bed: its own bulk voidage, free surface, radial
-    features, geometry and phase hash.
-``errors.csv``
-    One row per (predicted source, metric): measured, predicted mean, sd,
-    n, error (bulk in % as Table 1; radial MAE / RMSE in voidage; feature
-    positions in dp).
-``radial.csv``, ``axial.csv``
-    The profiles behind the plots.
-``summary.json``
-    Everything above plus the parameters and the provenance of every
-    input bed (label, source, phase SHA-256, geometry, provenance dict).
-``report.html``
-    Self-contained page (plots embedded as base64 PNG): the Table-1-style
-    table (with the paper's values alongside when the measured bed matches
-    one of the paper's beds), errors, radial features, radial and axial
-    plots, a measured and a predicted slice, published correlations for the
-    bed's aspect ratio, and the inputs' provenance.
-
-Outputs are deterministic: the same comparison gives the same bytes.
+Shared by :func:`compare.write_report` and :func:`compare.write_validation`;
+every page is self-contained (figures embedded as base64 PNG).
 """
 
 from __future__ import annotations
 
 import base64
 import html
-import json
 import math
-import os
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Iterable
 
-import numpy as np
-import pandas as pd
+__all__ = ["SOURCE_LABELS", "CSS", "source_label", "num", "text", "pm", "table", "img"]
 
-from ._bed import Bed
-from ._correlations import (benyahia_oneill_2005_cylinders, benyahia_oneill_2005_spheres,
-                            dixon_1988_cylinders, dixon_1988_spheres, equivalent_volume_diameter)
-from ._errors import BedscanError
-from ._io import atomic_path
-from ._plots import plot_axial, plot_radial, plot_slices
-from ._reference import Reference, load_reference
-from ._report import Comparison
-
-__all__ = ["write_report", "ReportFiles", "match_reference_bed"]
-
-_LABELS = {"digicgp": "DigiCGP", "digipac": "DigiPac", "measured": "measured"}
+SOURCE_LABELS: dict[str, str] = {"digicgp": "DigiCGP", "digipac": "DigiPac", "measured": "measured"}
+"""How tables, legends and captions name a bed's ``source``; other sources show as they are."""
 
 
-@dataclass(frozen=True)
-class ReportFiles:
-    """Paths of the files :func:`write_report` wrote."""
+def source_label(source: str) -> str:
+    """``"DigiCGP"`` for ``"digicgp"``, and so on; an unknown source unchanged.
 
-    html: Path
-    metrics_csv: Path
-    errors_csv: Path
-    radial_csv: Path
-    axial_csv: Path
-    summary_json: Path
-    reference_bed: str | None
-
-
-def match_reference_bed(bed: Bed, reference: Reference, *, rel_tol: float = 0.03) -> str | None:
-    """Name of the paper's bed (Table 1) whose geometry ``bed`` has, or ``None``.
-
-    Matches the pellet diameter and column diameter within ``rel_tol``,
-    the number of inserts exactly, and every insert diameter within 10 %.
+    >>> source_label("digipac"), source_label("other")
+    ('DigiPac', 'other')
     """
-    dp = bed.particle_diameter_mm
-    dt = 2.0 * bed.radius_mm
-    for name, row in reference.table1.iterrows():
-        if abs(dp - float(row["dp_mm"])) > rel_tol * float(row["dp_mm"]):
-            continue
-        if abs(dt - float(row["column_mm"])) > rel_tol * float(row["column_mm"]):
-            continue
-        if len(bed.inserts_mm) != int(row["n_tubes"]):
-            continue
-        tube = float(row["tube_mm"])
-        if all(abs(2 * r - tube) <= 0.1 * tube for (_, _, r) in bed.inserts_mm):
-            return str(name)
-    return None
+    return SOURCE_LABELS.get(source, source)
 
 
-def _label(source: str) -> str:
-    return _LABELS.get(source, source)
-
-
-def _f(v: Any, digits: int = 3) -> str:
+def num(v: Any, digits: int = 3) -> str:
     if v is None:
         return "&ndash;"
     try:
@@ -100,18 +36,18 @@ def _f(v: Any, digits: int = 3) -> str:
     return f"{x:.{digits}f}" if math.isfinite(x) else "&ndash;"
 
 
-def _text(v: Any) -> str:
+def text(v: Any) -> str:
     return "&ndash;" if v is None else html.escape(str(v))
 
 
-def _pm(mean: float, sd: float, n: int, digits: int = 3) -> str:
+def pm(mean: float, sd: float, n: int, digits: int = 3) -> str:
     if not math.isfinite(mean):
         return "&ndash;"
     sd_txt = f" &plusmn; {sd:.{digits}f}" if math.isfinite(sd) else ""
     return f"{mean:.{digits}f}{sd_txt} <span class='n'>(n={n})</span>"
 
 
-def _table(headers: Iterable[str], rows: Iterable[Iterable[str]], *, table_id: str,
+def table(headers: Iterable[str], rows: Iterable[Iterable[str]], *, table_id: str,
            caption: str) -> str:
     head = "".join(f"<th>{h}</th>" for h in headers)
     body = "\n".join("<tr>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>" for r in rows)
@@ -119,139 +55,13 @@ def _table(headers: Iterable[str], rows: Iterable[Iterable[str]], *, table_id: s
             f"<tbody>\n{body}\n</tbody></table>")
 
 
-def _img(png: bytes, alt: str, img_id: str) -> str:
+def img(png: bytes, alt: str, img_id: str) -> str:
     data = base64.b64encode(png).decode("ascii")
     return f"<figure><img class='plot' id='{img_id}' alt='{html.escape(alt)}' src='data:image/png;base64,{data}'>" \
            f"<figcaption>{html.escape(alt)}</figcaption></figure>"
 
 
-def _paper_features(reference: Reference | None, bed_name: str | None) -> list[dict[str, Any]]:
-    if reference is None or bed_name is None:
-        return []
-    rows = reference.radial_features[reference.radial_features["bed"] == bed_name]
-    return [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
-            for r in rows.to_dict("records")]
-
-
-def _table1_html(c: Comparison, ref_row: pd.Series | None, bed_name: str | None) -> str:
-    m = c.measured
-    bed = m.bed
-    dp = bed.particle_diameter_mm
-    dt = 2 * bed.radius_mm
-    tubes = bed.inserts_mm
-    tube_mm = "/".join(sorted({f"{2 * r:g}" for (_, _, r) in tubes})) or "&ndash;"
-    groups = {g.source: g for g in c.groups}
-    cols = ["Bed", "dp (mm)", "dt (mm)", "dt/dp", "Measured", "DigiPac predicted", "DigiCGP predicted",
-            "% error (CGP)", "% error (Pac)", "Tubes", "Tube dia. (mm)"]
-    extra = [g for g in c.groups if g.source not in ("digipac", "digicgp")]
-    for g in extra:
-        cols.insert(-4, f"{html.escape(_label(g.source))} predicted")
-
-    def pred(src: str) -> str:
-        g = groups.get(src)
-        return _pm(g.bulk_mean, g.bulk_sd, g.n) if g else "&ndash;"
-
-    def err(src: str) -> str:
-        g = groups.get(src)
-        return f"{g.errors.bulk_percent_error:.2f}" if g else "&ndash;"
-
-    ours = [f"{html.escape(bed_name or m.label)} (this comparison)", f"{dp:g}", f"{dt:g}", f"{dt / dp:.1f}",
-            f"{m.bulk.voidage:.3f}", pred("digipac"), pred("digicgp")]
-    ours += [pred(g.source) for g in extra]
-    ours += [err("digicgp"), err("digipac"), str(len(tubes)), tube_mm]
-    rows = [ours]
-    if ref_row is not None:
-        paper = [f"{html.escape(bed_name)} (paper, Table 1)", f"{ref_row['dp_mm']:g}", f"{ref_row['column_mm']:g}",
-                 f"{ref_row['dt_over_dp']:.1f}", f"{ref_row['measured']:.3f}", f"{ref_row['digipac']:.3f}",
-                 f"{ref_row['digicgp']:.3f}"]
-        paper += ["&ndash;" for _ in extra]
-        pac_err = 100 * (ref_row["digipac"] - ref_row["measured"]) / ref_row["measured"]
-        paper += [f"{ref_row['percent_error_cgp']:.2f}", f"{pac_err:.2f}", f"{int(ref_row['n_tubes'])}",
-                  f"{ref_row['tube_mm']:g}"]
-        rows.append(paper)
-    caption = ("Mean (bulk) voidage, Table-1 style: predicted values are the mean &plusmn; sample sd "
-               "over repeats; % error = 100 (predicted &minus; measured) / measured.")
-    return _table(cols, rows, table_id="table1", caption=caption)
-
-
-def _errors_html(c: Comparison) -> str:
-    m = c.measured
-    cols = ["Model", "n", "bulk % error", "radial MAE", "radial RMSE", "rings compared",
-            "wall min. position (dp): meas. / pred.", "wall min. voidage: meas. / pred.",
-            "tube peak position (dp): meas. / pred.", "tube peak voidage: meas. / pred."]
-    rows = []
-    for g in c.groups:
-        e = g.errors
-        rows.append([
-            html.escape(_label(g.source)), str(g.n), _f(e.bulk_percent_error, 2), _f(e.radial_mae),
-            _f(e.radial_rmse), str(e.radial_n_rings),
-            f"{_f(m.wall_min.wall_distance_dp, 2)} / {_f(g.wall_min.wall_distance_dp, 2)}",
-            f"{_f(m.wall_min.voidage)} / {_f(g.wall_min.voidage)}",
-            f"{_f(m.tube_peak.wall_distance_dp, 2)} / {_f(g.tube_peak.wall_distance_dp, 2)}",
-            f"{_f(m.tube_peak.voidage)} / {_f(g.tube_peak.voidage)}",
-        ])
-    return _table(cols, rows, table_id="errors",
-                  caption="Errors of each model against the measured bed (features of the repeat-mean "
-                          "profile; differences in errors.csv).")
-
-
-def _features_html(c: Comparison, paper: list[dict[str, Any]]) -> str:
-    if not paper:
-        return ""
-    rows = []
-    for r in paper:
-        src = str(r["source_model"])
-        feat = str(r["feature"])
-        if src == "measured":
-            ours = c.measured.wall_min if feat == "wall_min" else c.measured.tube_peak
-        elif src in c.sources:
-            g = c.group(src)
-            ours = g.wall_min if feat == "wall_min" else g.tube_peak
-        else:
-            ours = None
-        lo, hi = r.get("wall_distance_dp_lo"), r.get("wall_distance_dp_hi")
-        pos = "&ndash;" if lo is None else (f"{lo:g}" if lo == hi else f"{lo:g}&ndash;{hi:g}")
-        rows.append([feat.replace("_", " "), html.escape(_label(src)), pos, _f(r["voidage"], 2),
-                     _f(ours.wall_distance_dp, 2) if ours else "&ndash;",
-                     _f(ours.voidage) if ours else "&ndash;"])
-    return _table(["Feature", "Model", "paper position (dp)", "paper voidage", "ours position (dp)",
-                   "ours voidage"], rows, table_id="features",
-                  caption="Radial features quoted in the paper's text, against ours.")
-
-
-def _correlations_html(c: Comparison) -> str:
-    bed = c.measured.bed
-    dp = bed.particle_diameter_mm
-    dt = 2 * bed.radius_mm
-    n = dt / dp
-    dpv = equivalent_volume_diameter(dp)
-    rows = [
-        ["Dixon (1988), equilateral cylinders", f"dt/dpv = {dt / dpv:.2f}", _f(dixon_1988_cylinders(dt / dpv))],
-        ["Benyahia &amp; O'Neill (2005), cylinders", f"dt/dpv = {dt / dpv:.2f}",
-         _f(benyahia_oneill_2005_cylinders(dt / dpv))],
-        ["Dixon (1988), spheres", f"dt/dp = {n:.2f}", _f(dixon_1988_spheres(n))],
-        ["Benyahia &amp; O'Neill (2005), spheres", f"dt/dp = {n:.2f}", _f(benyahia_oneill_2005_spheres(n))],
-    ]
-    return _table(["Correlation", "ratio", "bulk voidage"], rows, table_id="correlations",
-                  caption="Published bulk-voidage correlations for this column and pellet size "
-                          "(plain tubes: no inserts; cylinders assumed equilateral; for scale only).")
-
-
-def _provenance_html(c: Comparison) -> str:
-    rows = []
-    for role, s in [("measured", c.measured)] + [("predicted", b) for g in c.groups for b in g.beds]:
-        p = s.bed.provenance
-        dz, dy, dx = s.bed.spacing_mm
-        rows.append([html.escape(s.label), role, html.escape(_label(s.source)),
-                     "&times;".join(str(v) for v in s.bed.shape), f"{dz:g} &times; {dy:.4g} &times; {dx:.4g}",
-                     _text(p.get("seed")), _text(p.get("version")),
-                     f"<code>{s.phase_sha256[:16]}</code>"])
-    return _table(["Input", "role", "source", "shape (z&times;y&times;x)", "voxel (mm)", "seed", "version",
-                   "phase SHA-256"], rows, table_id="provenance",
-                  caption="Inputs (full provenance of each in summary.json).")
-
-
-_CSS = """
+CSS = """
 body{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;margin:1.5em auto;max-width:1100px;color:#111;
 line-height:1.4;padding:0 1em}
 h1{font-size:1.5em;margin-bottom:.2em}h2{font-size:1.15em;margin-top:1.6em;border-bottom:1px solid #ccc}
@@ -262,174 +72,3 @@ td:first-child,th:first-child{text-align:left}.n{color:#666;font-size:.85em}
 figure{margin:.5em 0 1.2em}img.plot{max-width:100%;height:auto;border:1px solid #ddd}
 figcaption{font-size:.85em;color:#444}.note{font-size:.9em;color:#333}code{font-size:.95em}
 """
-
-
-def _html_page(c: Comparison, figures: dict[str, bytes], ref_row: pd.Series | None, bed_name: str | None,
-               paper: list[dict[str, Any]], notes: Iterable[str], version: str) -> str:
-    m = c.measured
-    groups_txt = ", ".join(f"{_label(g.source)} (n={g.n})" for g in c.groups)
-    match = (f"The measured bed matches the paper's bed <b>{html.escape(bed_name)}</b>; the paper's values "
-             f"are shown alongside." if bed_name else
-             "The measured bed does not match any of the paper's beds (Table 1); no paper values are shown.")
-    slices_txt = ("the bulk slices (bed ends excluded, as the bulk voidage)" if c.radial_slices == "bulk"
-                  else "every slice of each stack (the paper's choice)")
-    note_html = "".join(f"<li>{html.escape(n)}</li>" for n in notes)
-    parts = [
-        "<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
-        f"<title>bedscan comparison: {html.escape(m.label)}</title>",
-        f"<style>{_CSS}</style></head><body>",
-        f"<h1>Measured against predicted packing: {html.escape(bed_name or m.label)}</h1>",
-        f"<p class='note'>Measured bed <code>{html.escape(m.label)}</code> against {html.escape(groups_txt)}. "
-        f"Every metric is computed by the one <code>compare</code> implementation for every bed. "
-        f"Radial voidage: {c.n_rings} rings of equal width R/{c.n_rings}, accumulated over {slices_txt}. "
-        f"Bulk voidage: mean slice voidage, one dp excluded at the bottom and below the free surface. "
-        f"{match}</p>",
-        "<h2>Mean voidage (Table 1)</h2>", _table1_html(c, ref_row, bed_name),
-        "<h2>Errors</h2>", _errors_html(c),
-    ]
-    if paper:
-        parts += ["<h2>Radial features against the paper</h2>", _features_html(c, paper)]
-    parts += [
-        "<h2>Radial voidage</h2>",
-        _img(figures["radial"], "Radial voidage against distance from the wall in particle diameters: "
-                                "measured as symbols, DigiCGP a solid line, DigiPac dashed; shaded bands "
-                                "are \u00b1 1 sd over repeats; grey: rings crossed by the tubes.", "plot-radial"),
-        "<h2>Axial voidage</h2>",
-        _img(figures["axial"], "Slice voidage against height; shaded: the measured bed's bulk slices.",
-             "plot-axial"),
-        "<h2>Slices</h2>",
-        _img(figures["slices"], "A measured and a predicted slice at about the same height (the measured "
-                                "bed's middle bulk slice; each prediction's nearest bulk slice), "
-                                "with scale bars in mm.", "plot-slices"),
-        "<h2>Published correlations</h2>", _correlations_html(c),
-        "<h2>Inputs</h2>", _provenance_html(c),
-    ]
-    if note_html:
-        parts += ["<h2>Notes</h2>", f"<ul class='note'>{note_html}</ul>"]
-    parts += [f"<p class='note'>Written by bedscan {html.escape(version)} (compare.write_report). "
-              f"Tables: metrics.csv, errors.csv, radial.csv, axial.csv; everything with provenance: "
-              f"summary.json.</p>", "</body></html>", ""]
-    return "\n".join(parts)
-
-
-def _clean(v: Any) -> Any:
-    """JSON-ready copy: dicts and sequences recursively, NaN/inf as None, numpy scalars as Python."""
-    if isinstance(v, dict):
-        return {str(k): _clean(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple, np.ndarray)):
-        return [_clean(x) for x in (v.tolist() if isinstance(v, np.ndarray) else v)]
-    if isinstance(v, np.generic):
-        v = v.item()
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
-
-
-def _write_text(path: Path, text: str) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8", newline="\n")
-
-
-def _write_csv(path: Path, frame: pd.DataFrame) -> None:
-    with atomic_path(path) as tmp:
-        frame.to_csv(tmp, index=False, lineterminator="\n", na_rep="")
-
-
-def _axial_frame(c: Comparison) -> pd.DataFrame:
-    rows = []
-    for role, s in [("measured", c.measured)] + [("predicted", b) for g in c.groups for b in g.beds]:
-        for z, e in zip(s.slices.z_mm, s.slices.voidage):
-            rows.append({"label": s.label, "role": role, "source": s.source, "z_mm": z, "voidage": e})
-    for g in c.groups:
-        for z, e, sd in zip(g.axial_z_mm, g.axial_mean, g.axial_sd):
-            rows.append({"label": f"{g.source} mean", "role": "group_mean", "source": g.source,
-                         "z_mm": z, "voidage": e, "sd": sd})
-    return pd.DataFrame(rows, columns=["label", "role", "source", "z_mm", "voidage", "sd"])
-
-
-def write_report(comparison: Comparison, out_dir: str | os.PathLike, *,
-                 reference: str | Reference | None = "auto", notes: Iterable[str] = ()) -> ReportFiles:
-    """Write the comparison's tables, summary and HTML report into ``out_dir``.
-
-    Parameters
-    ----------
-    comparison : Comparison
-        From :func:`compare.compare_beds`.
-    out_dir : path-like
-        Created if missing. Existing files of the same names are replaced
-        (atomically, one by one).
-    reference : "auto", bed name, Reference or None, optional
-        ``"auto"`` (default): load the paper's reference data and show its
-        values when the measured bed's geometry matches one of its beds
-        (:func:`match_reference_bed`); a bed name (``"TA1"``) forces that bed;
-        a :class:`Reference` is matched automatically; ``None`` shows none.
-    notes : iterable of str, optional
-        Extra lines for the report's notes (e.g. reduced demo settings).
-
-    Returns
-    -------
-    ReportFiles
-
-    Raises
-    ------
-    BedscanError
-        If ``out_dir`` cannot be created or the reference bed is unknown.
-    """
-    from bedscan._version import __version__
-
-    out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except FileExistsError:
-        raise BedscanError(f"{out}: exists and is not a folder; cannot hold the report") from None
-    except OSError as exc:
-        raise BedscanError(f"{out}: cannot create the report folder ({exc.strerror or exc})") from None
-    ref: Reference | None = None
-    bed_name: str | None = None
-    auto_note = ""
-    if isinstance(reference, Reference):
-        ref = reference
-        bed_name = match_reference_bed(comparison.measured.bed, ref)
-    elif reference == "auto":
-        try:
-            ref = load_reference()
-        except BedscanError as exc:  # no data folder (e.g. a wheel install): report without paper values
-            auto_note = f"The paper's reference values are not available ({exc})."
-        else:
-            bed_name = match_reference_bed(comparison.measured.bed, ref)
-    elif reference is not None:
-        ref = load_reference()
-        ref.bed(str(reference))  # raises for an unknown name
-        bed_name = str(reference)
-    ref_row = ref.bed(bed_name) if (ref is not None and bed_name is not None) else None
-    paper = _paper_features(ref, bed_name)
-    notes = [f"Geometry: {w}." for w in comparison.warnings] + list(notes) + ([auto_note] if auto_note else [])
-
-    figures = {
-        "radial": plot_radial(comparison, paper_features=paper),
-        "axial": plot_axial(comparison),
-        "slices": plot_slices(comparison),
-    }
-    files = ReportFiles(
-        html=out / "report.html", metrics_csv=out / "metrics.csv", errors_csv=out / "errors.csv",
-        radial_csv=out / "radial.csv", axial_csv=out / "axial.csv", summary_json=out / "summary.json",
-        reference_bed=bed_name)
-    _write_csv(files.metrics_csv, comparison.metrics_frame())
-    _write_csv(files.errors_csv, comparison.errors_frame())
-    _write_csv(files.radial_csv, comparison.radial_frame())
-    _write_csv(files.axial_csv, _axial_frame(comparison))
-    summary = {
-        "format": "bedscan-compare/1",
-        "version": __version__,
-        **comparison.to_dict(),
-        "reference": None if bed_name is None else {
-            "bed": bed_name,
-            "table1": ref_row.to_dict(),
-            "radial_features": paper,
-        },
-        "notes": notes,
-        "files": {k: Path(v).name for k, v in files.__dict__.items() if isinstance(v, Path)},
-    }
-    _write_text(files.summary_json, json.dumps(_clean(summary), indent=1, sort_keys=True, allow_nan=False) + "\n")
-    _write_text(files.html, _html_page(comparison, figures, ref_row, bed_name, paper, notes, __version__))
-    return files

@@ -20,16 +20,20 @@ from typing import Any, Sequence
 import numpy as np
 
 from ._bed import INSERT, OUTSIDE, SOLID, VOID
-from ._report import BedSummary, Comparison, tube_band_dp
+from ._comparison import BedSummary, Comparison
+from ._features import tube_band_dp
+from ._html import SOURCE_LABELS
+from ._orientation import N_BINS, Orientation
 
-__all__ = ["plot_radial", "plot_axial", "plot_slices", "SERIES_STYLES"]
+__all__ = ["plot_radial", "plot_axial", "plot_slices", "plot_orientation", "plot_resolution",
+           "SERIES_STYLES"]
 
 _OKABE_ITO = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9")
 SERIES_STYLES: dict[str, dict[str, Any]] = {
     "measured": {"color": "black", "marker": "o", "linestyle": "none", "mfc": "white",
-                 "label": "measured"},
-    "digicgp": {"color": _OKABE_ITO[0], "linestyle": "-", "label": "DigiCGP"},
-    "digipac": {"color": _OKABE_ITO[1], "linestyle": "--", "label": "DigiPac"},
+                 "label": SOURCE_LABELS["measured"]},
+    "digicgp": {"color": _OKABE_ITO[0], "linestyle": "-", "label": SOURCE_LABELS["digicgp"]},
+    "digipac": {"color": _OKABE_ITO[1], "linestyle": "--", "label": SOURCE_LABELS["digipac"]},
 }
 """Line styles per source (the paper's legend: symbol-exp, line-DigiCGP, dash-DigiPac)."""
 
@@ -238,4 +242,73 @@ def plot_slices(comparison: Comparison, *, title: str | None = None) -> bytes:
         fig.legend(handles=handles, loc="lower center", ncols=3, frameon=False)
         if title:
             fig.suptitle(title)
+        return _png(fig)
+
+
+def plot_orientation(beds: Sequence[tuple[str, dict[str, Orientation]]]) -> bytes:
+    """Histograms of |cos| of the pellet axes, one row per bed (DigiCGP solid, DigiPac dashed), as PNG bytes."""
+    import matplotlib
+
+    panels = (("hist_cos_z_near_wall", "near wall: |cos| to column axis"),
+              ("hist_cos_z_bulk", "bulk: |cos| to column axis"),
+              ("hist_cos_wall_near_wall", "near wall: |cos| to wall normal"))
+    styles = {"digicgp": {"color": _OKABE_ITO[0], "linestyle": "-", "label": SOURCE_LABELS["digicgp"]},
+              "digipac": {"color": _OKABE_ITO[1], "linestyle": "--", "label": SOURCE_LABELS["digipac"]}}
+    edges = np.linspace(0.0, 1.0, N_BINS + 1)
+    with matplotlib.rc_context(_RC):
+        fig = _figure(9.0, 1.9 * len(beds) + 0.9)
+        axes = fig.subplots(len(beds), 3, squeeze=False, sharex=True)
+        for row, (name, orient) in zip(axes, beds):
+            for ax, (attr, label) in zip(row, panels):
+                ax.axhline(1.0 / N_BINS, color="0.5", linewidth=0.8, linestyle=":")
+                for alg in ("digicgp", "digipac"):
+                    if alg not in orient:
+                        continue
+                    h = getattr(orient[alg], attr)
+                    ax.stairs(h, edges, linewidth=1.5, **{k: v for k, v in styles[alg].items()
+                                                          if k != "label"})
+                ax.set_title(f"{name}, {label}", fontsize=9)
+                ax.set_xlim(0, 1)
+            row[0].set_ylabel("fraction")
+        for ax in axes[-1]:
+            ax.set_xlabel("|cos(angle)|")
+        for alg in ("digicgp", "digipac"):
+            axes[0][0].plot([], [], linewidth=1.5, **styles[alg])
+        axes[0][0].plot([], [], color="0.5", linewidth=0.8, linestyle=":", label="isotropic")
+        fig.legend(loc="outside lower center", ncols=3, frameon=False)
+        return _png(fig)
+
+
+def plot_resolution(points: Sequence[Any], name: str, measured: float | None,
+                    paper_cgp: float | None, default_vpd: float, target_percent: float) -> bytes:
+    """Bulk voidage against lattice resolution (mean +- sd of each point), as PNG bytes.
+
+    ``points`` have ``voxels_per_dp``, ``mean``, ``sd`` and ``n``; the band is
+    ``measured`` +- ``target_percent`` %.
+    """
+    import matplotlib
+
+    with matplotlib.rc_context(_RC):
+        fig = _figure(6.0, 4.0)
+        ax = fig.add_subplot()
+        v = np.array([p.voxels_per_dp for p in points])
+        m = np.array([p.mean for p in points])
+        s = np.array([p.sd for p in points])
+        ax.errorbar(v, m, yerr=np.where(np.isfinite(s), s, 0.0), fmt="o-", color=_OKABE_ITO[0],
+                    capsize=4, label="ours, DigiCGP (mean \u00b1 sd)")
+        for p in points:
+            ax.annotate(f"n={p.n}", (p.voxels_per_dp, p.mean), textcoords="offset points",
+                        xytext=(6, -12), fontsize=8)
+        if measured is not None:
+            ax.axhline(measured, color="black", linewidth=1.0, label=f"measured {measured:.3f}")
+            ax.axhspan(measured * (1 - target_percent / 100), measured * (1 + target_percent / 100),
+                       color="0.9", zorder=0, label=f"\u00b1 {target_percent:g} % of measured")
+        if paper_cgp is not None:
+            ax.axhline(paper_cgp, color=_OKABE_ITO[0], linewidth=0.9, linestyle=":",
+                       label=f"paper's DigiCGP {paper_cgp:.3f}")
+        ax.axvline(default_vpd, color="0.6", linewidth=0.8, linestyle="--")
+        ax.set_xlabel("voxels per particle diameter")
+        ax.set_ylabel("bulk voidage (-)")
+        ax.set_title(f"{name}: resolution convergence (DigiCGP)")
+        fig.legend(loc="outside lower center", ncols=2, frameon=False)
         return _png(fig)

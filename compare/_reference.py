@@ -7,16 +7,19 @@ variable ``BEDSCAN_DATA``.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Sequence
 
 import numpy as np
 import pandas as pd
 
 from ._errors import BedscanError
 
-__all__ = ["Reference", "load_reference", "percent_error", "data_dir"]
+__all__ = ["Reference", "load_reference", "percent_error", "data_dir", "match_reference",
+           "paper_features"]
 
 
 def data_dir() -> Path:
@@ -84,3 +87,39 @@ def percent_error(predicted, measured):
     measured = np.asarray(measured, dtype=np.float64)
     out = 100.0 * (predicted - measured) / measured
     return float(out) if out.ndim == 0 else out
+
+
+def match_reference(particle_mm: float, column_mm: float, tube_mm: Sequence[float],
+                    reference: Reference, *, rel_tol: float = 0.03) -> str | None:
+    """Name of the paper's bed (Table 1) with this geometry, or ``None``.
+
+    Matches the pellet and column diameters within ``rel_tol``, the number
+    of tubes exactly, and every tube diameter within 10 %.
+
+    Examples
+    --------
+    >>> match_reference(8.6, 80.0, [8.0, 8.0, 8.0], load_reference())
+    'TA1'
+    >>> match_reference(8.6, 80.0, [], load_reference()) is None
+    True
+    """
+    for name, row in reference.table1.iterrows():
+        if abs(particle_mm - float(row["dp_mm"])) > rel_tol * float(row["dp_mm"]):
+            continue
+        if abs(column_mm - float(row["column_mm"])) > rel_tol * float(row["column_mm"]):
+            continue
+        if len(tube_mm) != int(row["n_tubes"]):
+            continue
+        tube = float(row["tube_mm"])
+        if all(abs(d - tube) <= 0.1 * tube for d in tube_mm):
+            return str(name)
+    return None
+
+
+def paper_features(reference: Reference | None, bed_name: str | None) -> list[dict[str, Any]]:
+    """The radial features the paper quotes for one bed (NaN as ``None``); ``[]`` without a bed."""
+    if reference is None or bed_name is None:
+        return []
+    rows = reference.radial_features[reference.radial_features["bed"] == bed_name]
+    return [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
+            for r in rows.to_dict("records")]

@@ -1,638 +1,334 @@
-"""Model-against-experiment comparison of beds: grouping, repeats, errors.
+"""Report files of a :class:`~compare.Comparison`: CSV tables, JSON and HTML.
 
-:func:`compare_beds` measures one measured bed and any number of predicted
-beds with the one metrics module (:mod:`compare._voidage`), groups the
-predictions by ``bed.source`` (``digipac``, ``digicgp``, ...), averages
-their repeats (mean, sample standard deviation, n) per ring, per slice and
-for the bulk value, and computes the errors of every group against the
-measured bed:
+:func:`write_report` writes, each atomically (:func:`compare.atomic_path`):
 
-* bulk voidage ``% error = 100 (predicted - measured) / measured``
-  (Table 1 of the seed paper, :func:`compare.percent_error`);
-* radial MAE and RMSE over the rings of the measured bed's ring grid
-  (predicted profiles are interpolated onto it in wall distance ``dp`` when
-  the geometries differ; identical geometries compare ring by ring);
-* the first wall minimum and the tube peak (:func:`wall_minimum`,
-  :func:`tube_peak`): differences of position (dp) and value.
+``metrics.csv``
+    One row per input bed: its own bulk voidage, free surface, radial
+    features, geometry and phase hash.
+``errors.csv``
+    One row per (predicted source, metric): measured, predicted mean, sd,
+    n, error (bulk in % as Table 1; radial MAE / RMSE in voidage; feature
+    positions in dp).
+``radial.csv``, ``axial.csv``
+    The profiles behind the plots.
+``summary.json``
+    Everything above plus the parameters and the provenance of every
+    input bed (label, source, phase SHA-256, geometry, provenance dict).
+``report.html``
+    Self-contained page (plots embedded as base64 PNG): the Table-1-style
+    table (with the paper's values alongside when the measured bed matches
+    one of the paper's beds), errors, radial features, radial and axial
+    plots, a measured and a predicted slice, published correlations for the
+    bed's aspect ratio, and the inputs' provenance.
 
-:func:`write_report` (in :mod:`compare._html`) turns the result into files.
+Outputs are deterministic: the same comparison gives the same bytes.
 """
 
 from __future__ import annotations
 
-import hashlib
-import math
-from dataclasses import dataclass, field
-from typing import Any, Literal, Sequence
+import html
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable
 
-import numpy as np
 import pandas as pd
 
 from ._bed import Bed
+from ._correlations import (benyahia_oneill_2005_cylinders, benyahia_oneill_2005_spheres,
+                            dixon_1988_cylinders, dixon_1988_spheres, equivalent_volume_diameter)
+from ._comparison import Comparison
 from ._errors import BedscanError
-from ._reference import percent_error
-from ._voidage import (BulkVoidage, RadialVoidage, SliceVoidage, _jsonable, bulk_voidage,
-                       radial_voidage, slice_voidage)
+from ._html import CSS, img, num, pm, source_label, table, text
+from ._plots import plot_axial, plot_radial, plot_slices
+from ._reference import Reference, load_reference, match_reference, paper_features, percent_error
+from ._version import __version__
+from ._writers import write_csv, write_json, write_text
 
-__all__ = [
-    "RadialFeature", "BedSummary", "GroupSummary", "GroupErrors", "Comparison",
-    "compare_beds", "wall_minimum", "tube_peak", "tube_band_dp", "summarize_bed", "CompareError",
-    "SOURCE_ORDER",
-]
-
-SOURCE_ORDER: tuple[str, ...] = ("digicgp", "digipac")
-"""Sources listed (and plotted) first, in this order; others follow in input order."""
-
-WALL_WINDOW_DP = 2.0
-WALL_RISE = 0.05
-TUBE_MARGIN_DP = 0.5
-
-
-class CompareError(BedscanError):
-    """Beds that cannot be compared (the message names the bed and the problem)."""
-
+__all__ = ["write_report", "ReportFiles", "match_reference_bed"]
 
 @dataclass(frozen=True)
-class RadialFeature:
-    """A point of a radial voidage profile.
+class ReportFiles:
+    """Paths of the files :func:`write_report` wrote."""
 
-    Attributes
-    ----------
-    wall_distance_dp : float
-        Distance from the outer wall in particle diameters (NaN if none).
-    voidage : float
-        Voidage there (NaN if none).
+    html: Path
+    metrics_csv: Path
+    errors_csv: Path
+    radial_csv: Path
+    axial_csv: Path
+    summary_json: Path
+    reference_bed: str | None
+
+
+def match_reference_bed(bed: Bed, reference: Reference, *, rel_tol: float = 0.03) -> str | None:
+    """Name of the paper's bed (Table 1) whose geometry ``bed`` has, or ``None``.
+
+    :func:`compare.match_reference` on the bed's pellet diameter, column
+    diameter and insert diameters.
     """
-
-    wall_distance_dp: float
-    voidage: float
-
-    @property
-    def found(self) -> bool:
-        """Whether the feature exists (e.g. a bed without inserts has no tube peak)."""
-        return math.isfinite(self.voidage)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"wall_distance_dp": _jsonable(self.wall_distance_dp),
-                "voidage": _jsonable(self.voidage)}
+    return match_reference(bed.particle_diameter_mm, 2.0 * bed.radius_mm,
+                           [2.0 * r for (_, _, r) in bed.inserts_mm], reference, rel_tol=rel_tol)
 
 
-_NONE = RadialFeature(math.nan, math.nan)
-
-
-def wall_minimum(wall_distance_dp: np.ndarray, voidage: np.ndarray, *,
-                 window_dp: float = WALL_WINDOW_DP, rise: float = WALL_RISE) -> RadialFeature:
-    """First voidage minimum inward from the outer wall.
-
-    Scans the rings from the wall inward (increasing wall distance, NaN
-    rings skipped), keeping the running minimum, and stops at the first
-    ring whose voidage exceeds that minimum by more than ``rise``: the
-    running minimum is then the first minimum. A dip smaller than ``rise``
-    (ring noise) does not end the scan. Only rings within ``window_dp`` of
-    the wall are considered.
-
-    Parameters
-    ----------
-    wall_distance_dp, voidage : (K,) ndarray
-        A radial profile (any ring order).
-    window_dp : float, optional
-        Search only this far from the wall (default 2 dp).
-    rise : float, optional
-        Rise above the running minimum that ends the scan (default 0.05).
-
-    Returns
-    -------
-    RadialFeature
-        Position (dp from the wall) and value; NaN if no ring qualifies.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> x = np.array([0.1, 0.3, 0.5, 0.7, 0.9, 1.1, 1.3])
-    >>> e = np.array([0.9, 0.5, 0.3, 0.25, 0.45, 0.5, 0.2])
-    >>> wall_minimum(x, e)
-    RadialFeature(wall_distance_dp=0.7, voidage=0.25)
-    """
-    x = np.asarray(wall_distance_dp, dtype=np.float64)
-    e = np.asarray(voidage, dtype=np.float64)
-    order = np.argsort(x, kind="stable")
-    best = _NONE
-    for k in order:
-        if x[k] > window_dp:
-            break
-        if not math.isfinite(e[k]):
-            continue
-        if not best.found or e[k] < best.voidage:
-            best = RadialFeature(float(x[k]), float(e[k]))
-        elif e[k] > best.voidage + rise:
-            break
-    return best
-
-
-def tube_band_dp(bed: Bed, *, margin_dp: float = TUBE_MARGIN_DP) -> tuple[float, float] | None:
-    """Wall-distance range (dp) of the inserts, widened by ``margin_dp`` each side.
-
-    For an insert whose centre is ``d`` from the column axis with radius
-    ``r``, the rings it crosses span ``[d - r, d + r]`` in radius, i.e.
-    ``[(R - d - r)/dp, (R - d + r)/dp]`` from the wall. Returns ``None``
-    for a bed without inserts.
-    """
-    if not bed.inserts_mm:
-        return None
-    cy, cx = bed.axis_yx_mm
+def _table1_html(c: Comparison, ref_row: pd.Series | None, bed_name: str | None) -> str:
+    m = c.measured
+    bed = m.bed
     dp = bed.particle_diameter_mm
-    lo, hi = math.inf, -math.inf
-    for (y, x, r) in bed.inserts_mm:
-        d = math.hypot(y - cy, x - cx)
-        lo = min(lo, (bed.radius_mm - (d + r)) / dp)
-        hi = max(hi, (bed.radius_mm - max(d - r, 0.0)) / dp)
-    return (max(lo - margin_dp, 0.0), hi + margin_dp)
+    dt = 2 * bed.radius_mm
+    tubes = bed.inserts_mm
+    tube_mm = "/".join(sorted({f"{2 * r:g}" for (_, _, r) in tubes})) or "&ndash;"
+    groups = {g.source: g for g in c.groups}
+    cols = ["Bed", "dp (mm)", "dt (mm)", "dt/dp", "Measured", "DigiPac predicted", "DigiCGP predicted",
+            "% error (CGP)", "% error (Pac)", "Tubes", "Tube dia. (mm)"]
+    extra = [g for g in c.groups if g.source not in ("digipac", "digicgp")]
+    for g in extra:
+        cols.insert(-4, f"{html.escape(source_label(g.source))} predicted")
+
+    def pred(src: str) -> str:
+        g = groups.get(src)
+        return pm(g.bulk_mean, g.bulk_sd, g.n) if g else "&ndash;"
+
+    def err(src: str) -> str:
+        g = groups.get(src)
+        return f"{g.errors.bulk_percent_error:.2f}" if g else "&ndash;"
+
+    ours = [f"{html.escape(bed_name or m.label)} (this comparison)", f"{dp:g}", f"{dt:g}", f"{dt / dp:.1f}",
+            f"{m.bulk.voidage:.3f}", pred("digipac"), pred("digicgp")]
+    ours += [pred(g.source) for g in extra]
+    ours += [err("digicgp"), err("digipac"), str(len(tubes)), tube_mm]
+    rows = [ours]
+    if ref_row is not None:
+        paper = [f"{html.escape(bed_name)} (paper, Table 1)", f"{ref_row['dp_mm']:g}", f"{ref_row['column_mm']:g}",
+                 f"{ref_row['dt_over_dp']:.1f}", f"{ref_row['measured']:.3f}", f"{ref_row['digipac']:.3f}",
+                 f"{ref_row['digicgp']:.3f}"]
+        paper += ["&ndash;" for _ in extra]
+        pac_err = percent_error(ref_row["digipac"], ref_row["measured"])
+        paper += [f"{ref_row['percent_error_cgp']:.2f}", f"{pac_err:.2f}", f"{int(ref_row['n_tubes'])}",
+                  f"{ref_row['tube_mm']:g}"]
+        rows.append(paper)
+    caption = ("Mean (bulk) voidage, Table-1 style: predicted values are the mean &plusmn; sample sd "
+               "over repeats; % error = 100 (predicted &minus; measured) / measured.")
+    return table(cols, rows, table_id="table1", caption=caption)
 
 
-def tube_peak(wall_distance_dp: np.ndarray, voidage: np.ndarray,
-              band_dp: tuple[float, float] | None) -> RadialFeature:
-    """Highest ring voidage within the inserts' wall-distance band.
-
-    Parameters
-    ----------
-    wall_distance_dp, voidage : (K,) ndarray
-        A radial profile.
-    band_dp : (lo, hi) or None
-        From :func:`tube_band_dp`; ``None`` gives a not-found feature.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> tube_peak(np.array([1.0, 2.0, 3.0, 4.0]), np.array([0.7, 0.4, 0.6, 0.3]), (1.5, 3.5))
-    RadialFeature(wall_distance_dp=3.0, voidage=0.6)
-    """
-    if band_dp is None:
-        return _NONE
-    x = np.asarray(wall_distance_dp, dtype=np.float64)
-    e = np.asarray(voidage, dtype=np.float64)
-    sel = np.flatnonzero((x >= band_dp[0]) & (x <= band_dp[1]) & np.isfinite(e))
-    if sel.size == 0:
-        return _NONE
-    k = sel[np.argmax(e[sel])]
-    return RadialFeature(float(x[k]), float(e[k]))
+def _errors_html(c: Comparison) -> str:
+    m = c.measured
+    cols = ["Model", "n", "bulk % error", "radial MAE", "radial RMSE", "rings compared",
+            "wall min. position (dp): meas. / pred.", "wall min. voidage: meas. / pred.",
+            "tube peak position (dp): meas. / pred.", "tube peak voidage: meas. / pred."]
+    rows = []
+    for g in c.groups:
+        e = g.errors
+        rows.append([
+            html.escape(source_label(g.source)), str(g.n), num(e.bulk_percent_error, 2), num(e.radial_mae),
+            num(e.radial_rmse), str(e.radial_n_rings),
+            f"{num(m.wall_min.wall_distance_dp, 2)} / {num(g.wall_min.wall_distance_dp, 2)}",
+            f"{num(m.wall_min.voidage)} / {num(g.wall_min.voidage)}",
+            f"{num(m.tube_peak.wall_distance_dp, 2)} / {num(g.tube_peak.wall_distance_dp, 2)}",
+            f"{num(m.tube_peak.voidage)} / {num(g.tube_peak.voidage)}",
+        ])
+    return table(cols, rows, table_id="errors",
+                  caption="Errors of each model against the measured bed (features of the repeat-mean "
+                          "profile; differences in errors.csv).")
 
 
-@dataclass(frozen=True, eq=False)
-class BedSummary:
-    """Every metric of one bed, with where it came from.
-
-    Attributes
-    ----------
-    label : str
-        How the caller named it (a file name, or ``predicted[i]``).
-    bed : Bed
-        The bed itself (kept for the slice images of the report).
-    bulk, radial, slices
-        The metric results of :mod:`compare._voidage`.
-    wall_min, tube_peak : RadialFeature
-        Of the bed's own radial profile.
-    phase_sha256 : str
-        SHA-256 of the phase voxels (C order, uint8), to identify the input.
-    """
-
-    label: str
-    bed: Bed
-    bulk: BulkVoidage
-    radial: RadialVoidage
-    slices: SliceVoidage
-    wall_min: RadialFeature
-    tube_peak: RadialFeature
-    phase_sha256: str
-
-    @property
-    def source(self) -> str:
-        return self.bed.source
-
-    def provenance_record(self) -> dict[str, Any]:
-        """JSON-ready identity of the input: label, source, hash, geometry, provenance."""
-        return {
-            "label": self.label,
-            "source": self.bed.source,
-            "phase_sha256": self.phase_sha256,
-            "shape": list(self.bed.shape),
-            "geometry": self.bed.geometry(),
-            "provenance": self.bed.provenance,
-        }
+def _features_html(c: Comparison, paper: list[dict[str, Any]]) -> str:
+    if not paper:
+        return ""
+    rows = []
+    for r in paper:
+        src = str(r["source_model"])
+        feat = str(r["feature"])
+        if src == "measured":
+            ours = c.measured.wall_min if feat == "wall_min" else c.measured.tube_peak
+        elif src in c.sources:
+            g = c.group(src)
+            ours = g.wall_min if feat == "wall_min" else g.tube_peak
+        else:
+            ours = None
+        lo, hi = r.get("wall_distance_dp_lo"), r.get("wall_distance_dp_hi")
+        pos = "&ndash;" if lo is None else (f"{lo:g}" if lo == hi else f"{lo:g}&ndash;{hi:g}")
+        rows.append([feat.replace("_", " "), html.escape(source_label(src)), pos, num(r["voidage"], 2),
+                     num(ours.wall_distance_dp, 2) if ours else "&ndash;",
+                     num(ours.voidage) if ours else "&ndash;"])
+    return table(["Feature", "Model", "paper position (dp)", "paper voidage", "ours position (dp)",
+                   "ours voidage"], rows, table_id="features",
+                  caption="Radial features quoted in the paper's text, against ours.")
 
 
-def _phase_hash(bed: Bed) -> str:
-    h = hashlib.sha256()
-    for plane in bed.phase:  # plane by plane: works for memory-mapped beds too
-        h.update(np.ascontiguousarray(plane, dtype=np.uint8).tobytes())
-    return h.hexdigest()
+def _correlations_html(c: Comparison) -> str:
+    bed = c.measured.bed
+    dp = bed.particle_diameter_mm
+    dt = 2 * bed.radius_mm
+    n = dt / dp
+    dpv = equivalent_volume_diameter(dp)
+    rows = [
+        ["Dixon (1988), equilateral cylinders", f"dt/dpv = {dt / dpv:.2f}", num(dixon_1988_cylinders(dt / dpv))],
+        ["Benyahia &amp; O'Neill (2005), cylinders", f"dt/dpv = {dt / dpv:.2f}",
+         num(benyahia_oneill_2005_cylinders(dt / dpv))],
+        ["Dixon (1988), spheres", f"dt/dp = {n:.2f}", num(dixon_1988_spheres(n))],
+        ["Benyahia &amp; O'Neill (2005), spheres", f"dt/dp = {n:.2f}", num(benyahia_oneill_2005_spheres(n))],
+    ]
+    return table(["Correlation", "ratio", "bulk voidage"], rows, table_id="correlations",
+                  caption="Published bulk-voidage correlations for this column and pellet size "
+                          "(plain tubes: no inserts; cylinders assumed equilateral; for scale only).")
 
 
-def summarize_bed(bed: Bed, *, label: str = "", n_rings: int = 50,
-                  radial_slices: Literal["bulk", "all"] = "bulk",
-                  wall_window_dp: float = WALL_WINDOW_DP, wall_rise: float = WALL_RISE,
-                  tube_margin_dp: float = TUBE_MARGIN_DP) -> BedSummary:
-    """Measure one bed: bulk, radial and slice voidage and the radial features."""
-    if not isinstance(bed, Bed):
-        raise TypeError(f"expected a Bed, got {type(bed).__name__}")
-    try:
-        bulk = bulk_voidage(bed)
-        radial = radial_voidage(bed, n_rings, slices=radial_slices)
-    except BedscanError as exc:
-        raise CompareError(f"{label or bed.source}: {exc}") from None
-    sl = slice_voidage(bed)
-    wm = wall_minimum(radial.wall_distance_dp, radial.voidage, window_dp=wall_window_dp, rise=wall_rise)
-    tp = tube_peak(radial.wall_distance_dp, radial.voidage, tube_band_dp(bed, margin_dp=tube_margin_dp))
-    return BedSummary(label=label, bed=bed, bulk=bulk, radial=radial, slices=sl, wall_min=wm,
-                      tube_peak=tp, phase_sha256=_phase_hash(bed))
+def _provenance_html(c: Comparison) -> str:
+    rows = []
+    for role, s in [("measured", c.measured)] + [("predicted", b) for g in c.groups for b in g.beds]:
+        p = s.bed.provenance
+        dz, dy, dx = s.bed.spacing_mm
+        rows.append([html.escape(s.label), role, html.escape(source_label(s.source)),
+                     "&times;".join(str(v) for v in s.bed.shape), f"{dz:g} &times; {dy:.4g} &times; {dx:.4g}",
+                     text(p.get("seed")), text(p.get("version")),
+                     f"<code>{s.phase_sha256[:16]}</code>"])
+    return table(["Input", "role", "source", "shape (z&times;y&times;x)", "voxel (mm)", "seed", "version",
+                   "phase SHA-256"], rows, table_id="provenance",
+                  caption="Inputs (full provenance of each in summary.json).")
 
 
-def _mean_sd(values: np.ndarray, axis: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """NaN-aware mean, sample sd (NaN where n < 2) and count along ``axis``."""
-    v = np.asarray(values, dtype=np.float64)
-    finite = np.isfinite(v)
-    n = finite.sum(axis=axis)
-    total = np.where(finite, v, 0.0).sum(axis=axis)
-    mean = np.full(n.shape, np.nan)
-    np.divide(total, n, out=mean, where=n > 0)
-    dev = np.where(finite, v - np.expand_dims(mean, axis), 0.0)
-    ss = (dev * dev).sum(axis=axis)
-    sd = np.full(n.shape, np.nan)
-    np.divide(ss, n - 1, out=sd, where=n > 1)
-    return mean, np.sqrt(sd), n.astype(np.int64)
+def _html_page(c: Comparison, figures: dict[str, bytes], ref_row: pd.Series | None, bed_name: str | None,
+               paper: list[dict[str, Any]], notes: Iterable[str], version: str) -> str:
+    m = c.measured
+    groups_txt = ", ".join(f"{source_label(g.source)} (n={g.n})" for g in c.groups)
+    match = (f"The measured bed matches the paper's bed <b>{html.escape(bed_name)}</b>; the paper's values "
+             f"are shown alongside." if bed_name else
+             "The measured bed does not match any of the paper's beds (Table 1); no paper values are shown.")
+    slices_txt = ("the bulk slices (bed ends excluded, as the bulk voidage)" if c.radial_slices == "bulk"
+                  else "every slice of each stack (the paper's choice)")
+    note_html = "".join(f"<li>{html.escape(n)}</li>" for n in notes)
+    parts = [
+        "<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
+        f"<title>bedscan comparison: {html.escape(m.label)}</title>",
+        f"<style>{CSS}</style></head><body>",
+        f"<h1>Measured against predicted packing: {html.escape(bed_name or m.label)}</h1>",
+        f"<p class='note'>Measured bed <code>{html.escape(m.label)}</code> against {html.escape(groups_txt)}. "
+        f"Every metric is computed by the one <code>compare</code> implementation for every bed. "
+        f"Radial voidage: {c.n_rings} rings of equal width R/{c.n_rings}, accumulated over {slices_txt}. "
+        f"Bulk voidage: mean slice voidage, one dp excluded at the bottom and below the free surface. "
+        f"{match}</p>",
+        "<h2>Mean voidage (Table 1)</h2>", _table1_html(c, ref_row, bed_name),
+        "<h2>Errors</h2>", _errors_html(c),
+    ]
+    if paper:
+        parts += ["<h2>Radial features against the paper</h2>", _features_html(c, paper)]
+    parts += [
+        "<h2>Radial voidage</h2>",
+        img(figures["radial"], "Radial voidage against distance from the wall in particle diameters: "
+                                "measured as symbols, DigiCGP a solid line, DigiPac dashed; shaded bands "
+                                "are \u00b1 1 sd over repeats; grey: rings crossed by the tubes.", "plot-radial"),
+        "<h2>Axial voidage</h2>",
+        img(figures["axial"], "Slice voidage against height; shaded: the measured bed's bulk slices.",
+             "plot-axial"),
+        "<h2>Slices</h2>",
+        img(figures["slices"], "A measured and a predicted slice at about the same height (the measured "
+                                "bed's middle bulk slice; each prediction's nearest bulk slice), "
+                                "with scale bars in mm.", "plot-slices"),
+        "<h2>Published correlations</h2>", _correlations_html(c),
+        "<h2>Inputs</h2>", _provenance_html(c),
+    ]
+    if note_html:
+        parts += ["<h2>Notes</h2>", f"<ul class='note'>{note_html}</ul>"]
+    parts += [f"<p class='note'>Written by bedscan {html.escape(version)} (compare.write_report). "
+              f"Tables: metrics.csv, errors.csv, radial.csv, axial.csv; everything with provenance: "
+              f"summary.json.</p>", "</body></html>", ""]
+    return "\n".join(parts)
 
 
-def _on_grid(x_to: np.ndarray, x_from: np.ndarray, v_from: np.ndarray) -> np.ndarray:
-    """Profile ``v_from(x_from)`` on the points ``x_to``; NaN outside and next to NaN rings."""
-    x_to = np.asarray(x_to, dtype=np.float64)
-    x_from = np.asarray(x_from, dtype=np.float64)
-    v_from = np.asarray(v_from, dtype=np.float64)
-    if x_to.shape == x_from.shape and np.allclose(x_to, x_from, rtol=0, atol=1e-9):
-        return v_from.copy()
-    order = np.argsort(x_from)
-    xs, vs = x_from[order], v_from[order]
-    bad = ~np.isfinite(vs)
-    out = np.interp(x_to, xs, np.where(bad, 0.0, vs), left=np.nan, right=np.nan)
-    touch = np.interp(x_to, xs, bad.astype(np.float64), left=1.0, right=1.0)
-    out[touch > 0] = np.nan
-    return out
+def _axial_frame(c: Comparison) -> pd.DataFrame:
+    rows = []
+    for role, s in [("measured", c.measured)] + [("predicted", b) for g in c.groups for b in g.beds]:
+        for z, e in zip(s.slices.z_mm, s.slices.voidage):
+            rows.append({"label": s.label, "role": role, "source": s.source, "z_mm": z, "voidage": e})
+    for g in c.groups:
+        for z, e, sd in zip(g.axial_z_mm, g.axial_mean, g.axial_sd):
+            rows.append({"label": f"{g.source} mean", "role": "group_mean", "source": g.source,
+                         "z_mm": z, "voidage": e, "sd": sd})
+    return pd.DataFrame(rows, columns=["label", "role", "source", "z_mm", "voidage", "sd"])
 
 
-@dataclass(frozen=True)
-class GroupErrors:
-    """Errors of one predicted group against the measured bed.
-
-    Attributes
-    ----------
-    bulk_percent_error : float
-        ``100 (predicted mean - measured) / measured``.
-    bulk_difference : float
-        ``predicted mean - measured``.
-    radial_mae, radial_rmse : float
-        Over the rings where both profiles are defined (``radial_n_rings``).
-    wall_min_position_error_dp, wall_min_voidage_error : float
-        Predicted minus measured first wall minimum (NaN if either lacks one).
-    tube_peak_position_error_dp, tube_peak_voidage_error : float
-        Predicted minus measured tube peak (NaN without inserts).
-    """
-
-    bulk_percent_error: float
-    bulk_difference: float
-    radial_mae: float
-    radial_rmse: float
-    radial_n_rings: int
-    wall_min_position_error_dp: float
-    wall_min_voidage_error: float
-    tube_peak_position_error_dp: float
-    tube_peak_voidage_error: float
-
-    def to_dict(self) -> dict[str, Any]:
-        return {k: _jsonable(getattr(self, k)) for k in self.__dataclass_fields__}
-
-
-@dataclass(frozen=True, eq=False)
-class GroupSummary:
-    """The repeats of one predicted source, averaged.
-
-    Attributes
-    ----------
-    source : str
-    beds : tuple of BedSummary
-        The repeats, in input order.
-    bulk_mean, bulk_sd : float
-        Over repeats (sd is the sample sd, NaN for one repeat).
-    radial_mean, radial_sd : (K,) ndarray
-        On the measured bed's ring grid (:attr:`Comparison.wall_distance_dp`).
-    radial_n : (K,) ndarray of int64
-        Repeats with a defined value per ring.
-    axial_z_mm, axial_mean, axial_sd : (P,) ndarray
-        Slice voidage on the first repeat's slice heights.
-    wall_min, tube_peak : RadialFeature
-        Of the mean profile (as the paper reports averaged profiles).
-    wall_min_sd, tube_peak_sd : RadialFeature
-        Sample sd over repeats of each repeat's own feature.
-    errors : GroupErrors
-    """
-
-    source: str
-    beds: tuple[BedSummary, ...]
-    bulk_mean: float
-    bulk_sd: float
-    radial_mean: np.ndarray
-    radial_sd: np.ndarray
-    radial_n: np.ndarray
-    axial_z_mm: np.ndarray
-    axial_mean: np.ndarray
-    axial_sd: np.ndarray
-    wall_min: RadialFeature
-    wall_min_sd: RadialFeature
-    tube_peak: RadialFeature
-    tube_peak_sd: RadialFeature
-    errors: GroupErrors
-
-    @property
-    def n(self) -> int:
-        """Number of repeats."""
-        return len(self.beds)
-
-
-@dataclass(frozen=True, eq=False)
-class Comparison:
-    """A measured bed against groups of predicted beds.
-
-    Build with :func:`compare_beds`; write with :func:`compare.write_report`.
-
-    Attributes
-    ----------
-    measured : BedSummary
-    groups : tuple of GroupSummary
-        One per predicted source, :data:`SOURCE_ORDER` first.
-    wall_distance_dp : (K,) ndarray
-        The common ring grid: the measured bed's ring mid-points, in dp from
-        the wall.
-    n_rings : int
-    radial_slices : str
-        ``"bulk"`` or ``"all"`` (which slices the rings accumulate).
-    parameters : dict
-        Every setting that affects a number (feature definitions included).
-    warnings : tuple of str
-        Geometry differences between the measured and a predicted bed
-        (pellet or column diameter off by more than 3 %, another number of
-        inserts): the comparison is still made, and the report shows these.
-    """
-
-    measured: BedSummary
-    groups: tuple[GroupSummary, ...]
-    wall_distance_dp: np.ndarray
-    n_rings: int
-    radial_slices: str
-    parameters: dict[str, Any] = field(default_factory=dict)
-    warnings: tuple[str, ...] = ()
-
-    def group(self, source: str) -> GroupSummary:
-        """The group of predicted beds with this ``source``."""
-        for g in self.groups:
-            if g.source == source:
-                return g
-        raise KeyError(f"no predicted beds with source {source!r}; have {[g.source for g in self.groups]}")
-
-    @property
-    def sources(self) -> tuple[str, ...]:
-        return tuple(g.source for g in self.groups)
-
-    def metrics_frame(self) -> pd.DataFrame:
-        """One row per input bed: its own metrics (no averaging)."""
-        rows = []
-        for role, s in [("measured", self.measured)] + [
-                ("predicted", b) for g in self.groups for b in g.beds]:
-            rows.append({
-                "label": s.label, "role": role, "source": s.source,
-                "bulk_voidage": s.bulk.voidage, "bulk_slice_sd": s.bulk.std,
-                "bulk_n_slices": s.bulk.n_slices, "surface_mm": s.bulk.surface_mm,
-                "bulk_z_lo_mm": s.bulk.z_range_mm[0], "bulk_z_hi_mm": s.bulk.z_range_mm[1],
-                "radial_slices": s.radial.slices_mode, "radial_n_slices": s.radial.n_slices,
-                "wall_min_dp": s.wall_min.wall_distance_dp, "wall_min_voidage": s.wall_min.voidage,
-                "tube_peak_dp": s.tube_peak.wall_distance_dp,
-                "tube_peak_voidage": s.tube_peak.voidage,
-                "particle_diameter_mm": s.bed.particle_diameter_mm,
-                "radius_mm": s.bed.radius_mm, "n_inserts": len(s.bed.inserts_mm),
-                "shape": "x".join(str(v) for v in s.bed.shape),
-                "phase_sha256": s.phase_sha256,
-            })
-        return pd.DataFrame(rows)
-
-    def errors_frame(self) -> pd.DataFrame:
-        """Long table: one row per (source, metric) with measured, predicted, sd, n, error."""
-        m = self.measured
-        rows = []
-        for g in self.groups:
-            e = g.errors
-            spec = [
-                ("bulk_voidage", m.bulk.voidage, g.bulk_mean, g.bulk_sd, e.bulk_percent_error, "%"),
-                ("radial_mae", math.nan, math.nan, math.nan, e.radial_mae, "voidage"),
-                ("radial_rmse", math.nan, math.nan, math.nan, e.radial_rmse, "voidage"),
-                ("wall_min_position", m.wall_min.wall_distance_dp, g.wall_min.wall_distance_dp,
-                 g.wall_min_sd.wall_distance_dp, e.wall_min_position_error_dp, "dp"),
-                ("wall_min_voidage", m.wall_min.voidage, g.wall_min.voidage, g.wall_min_sd.voidage,
-                 e.wall_min_voidage_error, "voidage"),
-                ("tube_peak_position", m.tube_peak.wall_distance_dp, g.tube_peak.wall_distance_dp,
-                 g.tube_peak_sd.wall_distance_dp, e.tube_peak_position_error_dp, "dp"),
-                ("tube_peak_voidage", m.tube_peak.voidage, g.tube_peak.voidage, g.tube_peak_sd.voidage,
-                 e.tube_peak_voidage_error, "voidage"),
-            ]
-            for metric, meas, pred, sd, err, unit in spec:
-                rows.append({"source": g.source, "metric": metric, "measured": meas,
-                             "predicted": pred, "predicted_sd": sd, "n": g.n,
-                             "error": err, "error_unit": unit})
-        return pd.DataFrame(rows, columns=["source", "metric", "measured", "predicted",
-                                           "predicted_sd", "n", "error", "error_unit"])
-
-    def radial_frame(self) -> pd.DataFrame:
-        """Ring table: measured and every group's mean, sd and n on the common grid."""
-        r = self.measured.radial
-        data: dict[str, Any] = {"ring": np.arange(self.n_rings), "r_mid_mm": r.r_mid_mm,
-                                "wall_distance_dp": self.wall_distance_dp, "measured": r.voidage}
-        for g in self.groups:
-            data[f"{g.source}_mean"] = g.radial_mean
-            data[f"{g.source}_sd"] = g.radial_sd
-            data[f"{g.source}_n"] = g.radial_n
-        return pd.DataFrame(data)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Everything but the voxels, JSON-ready (NaN as null)."""
-        m = self.measured
-        return {
-            "parameters": _jsonable(self.parameters),
-            "warnings": list(self.warnings),
-            "n_rings": self.n_rings,
-            "radial_slices": self.radial_slices,
-            "wall_distance_dp": _jsonable(self.wall_distance_dp),
-            "measured": {
-                "bed": m.provenance_record(),
-                "bulk": m.bulk.to_dict(),
-                "radial_voidage": _jsonable(m.radial.voidage),
-                "wall_min": m.wall_min.to_dict(), "tube_peak": m.tube_peak.to_dict(),
-            },
-            "groups": {
-                g.source: {
-                    "n": g.n,
-                    "beds": [b.provenance_record() for b in g.beds],
-                    "bulk_voidage": [_jsonable(b.bulk.voidage) for b in g.beds],
-                    "bulk_mean": _jsonable(g.bulk_mean), "bulk_sd": _jsonable(g.bulk_sd),
-                    "radial_mean": _jsonable(g.radial_mean), "radial_sd": _jsonable(g.radial_sd),
-                    "radial_n": _jsonable(g.radial_n),
-                    "wall_min": g.wall_min.to_dict(), "wall_min_sd": g.wall_min_sd.to_dict(),
-                    "tube_peak": g.tube_peak.to_dict(), "tube_peak_sd": g.tube_peak_sd.to_dict(),
-                    "errors": g.errors.to_dict(),
-                } for g in self.groups
-            },
-        }
-
-
-def _feature_sd(features: Sequence[RadialFeature]) -> RadialFeature:
-    pos = np.array([f.wall_distance_dp for f in features])
-    val = np.array([f.voidage for f in features])
-    _, sp, _ = _mean_sd(pos[:, None])
-    _, sv, _ = _mean_sd(val[:, None])
-    return RadialFeature(float(sp[0]), float(sv[0]))
-
-
-def _geometry_warnings(m: BedSummary, p: BedSummary, rel_tol: float = 0.03) -> list[str]:
-    a, b = m.bed, p.bed
-    out = []
-    for what, va, vb in (("pellet diameter", a.particle_diameter_mm, b.particle_diameter_mm),
-                         ("column diameter", 2 * a.radius_mm, 2 * b.radius_mm)):
-        if abs(vb - va) > rel_tol * va:
-            out.append(f"{p.label}: {what} {vb:g} mm differs from the measured bed's {va:g} mm")
-    if len(a.inserts_mm) != len(b.inserts_mm):
-        out.append(f"{p.label}: {len(b.inserts_mm)} insert(s), the measured bed has {len(a.inserts_mm)}")
-    return out
-
-
-def _difference(a: float, b: float) -> float:
-    return a - b if math.isfinite(a) and math.isfinite(b) else math.nan
-
-
-def _group(source: str, members: list[BedSummary], measured: BedSummary,
-           grid: np.ndarray, options: dict[str, float]) -> GroupSummary:
-    bulk = np.array([b.bulk.voidage for b in members])
-    bulk_mean, bulk_sd, _ = _mean_sd(bulk[:, None])
-    profiles = np.stack([_on_grid(grid, b.radial.wall_distance_dp, b.radial.voidage) for b in members])
-    r_mean, r_sd, r_n = _mean_sd(profiles)
-    z0 = members[0].slices.z_mm
-    axial = np.stack([_on_grid(z0, b.slices.z_mm, b.slices.voidage) for b in members])
-    a_mean, a_sd, _ = _mean_sd(axial)
-    wm = wall_minimum(grid, r_mean, window_dp=options["wall_window_dp"], rise=options["wall_rise"])
-    band = tube_band_dp(members[0].bed, margin_dp=options["tube_margin_dp"])
-    # the band in the group's own dp maps onto the common grid unchanged (both are wall distance in dp)
-    tp = tube_peak(grid, r_mean, band)
-    meas = measured.radial.voidage
-    both = np.isfinite(meas) & np.isfinite(r_mean)
-    diff = r_mean[both] - meas[both]
-    mae = float(np.mean(np.abs(diff))) if diff.size else math.nan
-    rmse = float(np.sqrt(np.mean(diff * diff))) if diff.size else math.nan
-    bm = float(bulk_mean[0])
-    errors = GroupErrors(
-        bulk_percent_error=float(percent_error(bm, measured.bulk.voidage)),
-        bulk_difference=bm - measured.bulk.voidage,
-        radial_mae=mae, radial_rmse=rmse, radial_n_rings=int(diff.size),
-        wall_min_position_error_dp=_difference(wm.wall_distance_dp, measured.wall_min.wall_distance_dp),
-        wall_min_voidage_error=_difference(wm.voidage, measured.wall_min.voidage),
-        tube_peak_position_error_dp=_difference(tp.wall_distance_dp, measured.tube_peak.wall_distance_dp),
-        tube_peak_voidage_error=_difference(tp.voidage, measured.tube_peak.voidage),
-    )
-    return GroupSummary(
-        source=source, beds=tuple(members), bulk_mean=bm, bulk_sd=float(bulk_sd[0]),
-        radial_mean=r_mean, radial_sd=r_sd, radial_n=r_n,
-        axial_z_mm=z0, axial_mean=a_mean, axial_sd=a_sd,
-        wall_min=wm, wall_min_sd=_feature_sd([b.wall_min for b in members]),
-        tube_peak=tp, tube_peak_sd=_feature_sd([b.tube_peak for b in members]),
-        errors=errors)
-
-
-def compare_beds(measured: Bed, predicted: Sequence[Bed], *, n_rings: int = 50,
-                 radial_slices: Literal["bulk", "all"] = "bulk",
-                 labels: Sequence[str] | None = None, measured_label: str = "measured",
-                 wall_window_dp: float = WALL_WINDOW_DP, wall_rise: float = WALL_RISE,
-                 tube_margin_dp: float = TUBE_MARGIN_DP) -> Comparison:
-    """Compare predicted beds with a measured bed.
+def write_report(comparison: Comparison, out_dir: str | os.PathLike, *,
+                 reference: str | Reference | None = "auto", notes: Iterable[str] = ()) -> ReportFiles:
+    """Write the comparison's tables, summary and HTML report into ``out_dir``.
 
     Parameters
     ----------
-    measured : Bed
-        The reference (usually a scanned bed).
-    predicted : sequence of Bed
-        At least one. Grouped by ``bed.source``; beds of one source are
-        repeats and are averaged.
-    n_rings : int, optional
-        Rings of the radial profile (default 50, as the paper).
-    radial_slices : {"bulk", "all"}, optional
-        Accumulate rings over the bulk slices (default) or over every slice
-        (the paper's choice); stated in the report.
-    labels : sequence of str, optional
-        Names of the predicted beds (e.g. their file names), same length.
-    measured_label : str, optional
-        Name of the measured bed.
-    wall_window_dp, wall_rise : float, optional
-        First-wall-minimum search (:func:`wall_minimum`).
-    tube_margin_dp : float, optional
-        Widening of the inserts' band for the tube peak (:func:`tube_band_dp`).
+    comparison : Comparison
+        From :func:`compare.compare_beds`.
+    out_dir : path-like
+        Created if missing. Existing files of the same names are replaced
+        (atomically, one by one).
+    reference : "auto", bed name, Reference or None, optional
+        ``"auto"`` (default): load the paper's reference data and show its
+        values when the measured bed's geometry matches one of its beds
+        (:func:`match_reference_bed`); a bed name (``"TA1"``) forces that bed;
+        a :class:`Reference` is matched automatically; ``None`` shows none.
+    notes : iterable of str, optional
+        Extra lines for the report's notes (e.g. reduced demo settings).
 
     Returns
     -------
-    Comparison
+    ReportFiles
 
     Raises
     ------
-    CompareError
-        If there is no predicted bed, the labels do not match, or a bed has
-        no bulk slices; the message names the bed.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from compare import Bed
-    >>> phase = np.zeros((6, 40, 40), np.uint8); phase[:, ::2] = 1
-    >>> meas = Bed(phase, spacing_mm=(1, .5, .5), axis_yx_mm=(10, 10), radius_mm=10,
-    ...            particle_diameter_mm=1, source="measured")
-    >>> pred = meas.replace(phase=np.zeros_like(phase), source="digicgp")  # all void
-    >>> c = compare_beds(meas, [pred], n_rings=10)
-    >>> round(c.group("digicgp").errors.bulk_percent_error, 1)
-    100.0
+    BedscanError
+        If ``out_dir`` cannot be created or the reference bed is unknown.
     """
-    predicted = list(predicted)
-    if not predicted:
-        raise CompareError("no predicted beds to compare with the measured bed")
-    if labels is None:
-        labels = [f"predicted[{i}]" for i in range(len(predicted))]
-    labels = [str(v) for v in labels]
-    if len(labels) != len(predicted):
-        raise CompareError(f"{len(labels)} labels for {len(predicted)} predicted beds")
-    if radial_slices not in ("bulk", "all"):
-        raise CompareError(f"radial_slices must be 'bulk' or 'all', got {radial_slices!r}")
-    options = {"wall_window_dp": float(wall_window_dp), "wall_rise": float(wall_rise),
-               "tube_margin_dp": float(tube_margin_dp)}
-    kw = dict(n_rings=n_rings, radial_slices=radial_slices, **options)
-    m = summarize_bed(measured, label=measured_label, **kw)
-    summaries = [summarize_bed(b, label=lab, **kw) for b, lab in zip(predicted, labels)]
-    by_source: dict[str, list[BedSummary]] = {}
-    for s in summaries:
-        by_source.setdefault(s.source, []).append(s)
-    order = [s for s in SOURCE_ORDER if s in by_source] + [s for s in by_source if s not in SOURCE_ORDER]
-    grid = m.radial.wall_distance_dp
-    groups = tuple(_group(src, by_source[src], m, grid, options) for src in order)
-    parameters = {
-        "n_rings": int(n_rings), "radial_slices": radial_slices,
-        "bulk_exclusions_dp": {"bottom": 1.0, "top": 1.0},
-        "wall_minimum": {"window_dp": options["wall_window_dp"], "rise": options["wall_rise"],
-                         "rule": "running minimum from the wall until the voidage rises by more "
-                                 "than 'rise' above it"},
-        "tube_peak": {"margin_dp": options["tube_margin_dp"],
-                      "rule": "maximum ring voidage within the inserts' wall-distance band "
-                              "widened by margin_dp"},
-        "repeat_sd": "sample standard deviation (n - 1); null for one repeat",
-        "radial_grid": "measured bed's rings; predicted profiles interpolated in wall distance "
-                       "(dp) where geometries differ",
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise BedscanError(f"{out}: exists and is not a folder; cannot hold the report") from None
+    except OSError as exc:
+        raise BedscanError(f"{out}: cannot create the report folder ({exc.strerror or exc})") from None
+    ref: Reference | None = None
+    bed_name: str | None = None
+    auto_note = ""
+    if isinstance(reference, Reference):
+        ref = reference
+        bed_name = match_reference_bed(comparison.measured.bed, ref)
+    elif reference == "auto":
+        try:
+            ref = load_reference()
+        except BedscanError as exc:  # no data folder (e.g. a wheel install): report without paper values
+            auto_note = f"The paper's reference values are not available ({exc})."
+        else:
+            bed_name = match_reference_bed(comparison.measured.bed, ref)
+    elif reference is not None:
+        ref = load_reference()
+        ref.bed(str(reference))  # raises for an unknown name
+        bed_name = str(reference)
+    ref_row = ref.bed(bed_name) if (ref is not None and bed_name is not None) else None
+    paper = paper_features(ref, bed_name)
+    notes = [f"Geometry: {w}." for w in comparison.warnings] + list(notes) + ([auto_note] if auto_note else [])
+
+    figures = {
+        "radial": plot_radial(comparison, paper_features=paper),
+        "axial": plot_axial(comparison),
+        "slices": plot_slices(comparison),
     }
-    warnings = tuple(w for s in summaries for w in _geometry_warnings(m, s))
-    return Comparison(measured=m, groups=groups, wall_distance_dp=grid, n_rings=int(n_rings),
-                      radial_slices=radial_slices, parameters=parameters, warnings=warnings)
+    files = ReportFiles(
+        html=out / "report.html", metrics_csv=out / "metrics.csv", errors_csv=out / "errors.csv",
+        radial_csv=out / "radial.csv", axial_csv=out / "axial.csv", summary_json=out / "summary.json",
+        reference_bed=bed_name)
+    write_csv(files.metrics_csv, comparison.metrics_frame())
+    write_csv(files.errors_csv, comparison.errors_frame())
+    write_csv(files.radial_csv, comparison.radial_frame())
+    write_csv(files.axial_csv, _axial_frame(comparison))
+    summary = {
+        "format": "bedscan-compare/1",
+        "version": __version__,
+        **comparison.to_dict(),
+        "reference": None if bed_name is None else {
+            "bed": bed_name,
+            "table1": ref_row.to_dict(),
+            "radial_features": paper,
+        },
+        "notes": notes,
+        "files": {k: Path(v).name for k, v in files.__dict__.items() if isinstance(v, Path)},
+    }
+    write_json(files.summary_json, summary)
+    write_text(files.html, _html_page(comparison, figures, ref_row, bed_name, paper, notes, __version__))
+    return files

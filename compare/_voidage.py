@@ -18,10 +18,11 @@ import pandas as pd
 from ._bed import SOLID, VOID, Bed
 from ._errors import BedError
 from ._rings import ring_weights
+from ._writers import to_jsonable
 
 __all__ = [
     "SliceVoidage", "BulkVoidage", "RadialVoidage",
-    "slice_voidage", "bulk_voidage", "radial_voidage", "bed_metrics",
+    "slice_voidage", "bulk_voidage", "radial_voidage", "free_surface_mm", "bed_metrics",
 ]
 
 _BLOCK_VOXELS = 1 << 24  # voxels per streamed block (16 MB of uint8)
@@ -70,19 +71,7 @@ class _Result:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (arrays as lists, NaN as None)."""
-        return {k: _jsonable(v) for k, v in asdict(self).items()}  # type: ignore[call-overload]
-
-
-def _jsonable(v: Any) -> Any:
-    if isinstance(v, np.ndarray):
-        v = v.tolist()
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    if isinstance(v, (float, np.floating)):
-        return None if not math.isfinite(v) else float(v)
-    if isinstance(v, np.integer):
-        return int(v)
-    return v
+        return {k: to_jsonable(v) for k, v in asdict(self).items()}  # type: ignore[call-overload]
 
 
 @dataclass(frozen=True, eq=False)

@@ -4,28 +4,28 @@
 >>> bed = pack(load_spec("data/beds/TA1.toml"), algorithm="digicgp", rng=1)  # doctest: +SKIP
 """
 
-from ._ensemble import (EnsembleError, EnsembleResult, RepeatResult, repeat_seeds, run_ensemble,
-                        sweep_points, write_ensemble)
+from ._ensemble import (SEED_RULE, EnsembleError, EnsembleResult, RepeatResult, executor, pack_repeat,
+                        repeat_seeds, run_ensemble, sweep_points, write_ensemble, write_repeat_bed)
 from ._mesh_shapes import (SHAPE_FACTORIES, MeshShape, ShapeFileError, mesh_occupancy, mesh_shape,
-                           raschig_ring, raschig_ring_mesh, template_shape, trilobe,
-                           trilobe_area_mm2, trilobe_mesh)
+                           raschig_ring, raschig_ring_mesh, shape_surface_from_description,
+                           template_shape, trilobe, trilobe_area_mm2, trilobe_mesh)
 from ._pack import SETTLING_CRITERION, CheckpointError, Progress, pack
 from ._shapes import Cylinder, Shape, Sphere, TemplateShape, voxelise
 from ._spec import (
     ALGORITHMS, BedSpec, ColumnSpec, DigiCGPSpec, LatticeSpec, MotionSpec, ParticleSpec,
     PourSpec, RunSpec, SettleSpec, SpecError, SpecWarning, TapSpec, TubeSpec, load_spec,
-    spec_from_dict, spec_to_dict, spec_with,
+    spec_from_dict, spec_path, spec_to_dict, spec_with,
 )
 
 __all__ = [
     "pack", "Progress", "CheckpointError", "SETTLING_CRITERION",
-    "load_spec", "spec_from_dict", "spec_to_dict", "spec_with", "SpecError", "SpecWarning",
+    "load_spec", "spec_path", "spec_from_dict", "spec_to_dict", "spec_with", "SpecError", "SpecWarning",
     "BedSpec", "ColumnSpec", "TubeSpec", "ParticleSpec", "LatticeSpec", "PourSpec",
     "SettleSpec", "MotionSpec", "DigiCGPSpec", "TapSpec", "RunSpec", "ALGORITHMS",
     "Shape", "Sphere", "Cylinder", "TemplateShape", "voxelise",
-    "run_ensemble", "repeat_seeds", "sweep_points", "write_ensemble", "EnsembleResult",
-    "RepeatResult", "EnsembleError",
+    "run_ensemble", "repeat_seeds", "pack_repeat", "SEED_RULE", "executor", "sweep_points",
+    "write_ensemble", "write_repeat_bed", "EnsembleResult", "RepeatResult", "EnsembleError",
     "MeshShape", "ShapeFileError", "SHAPE_FACTORIES", "mesh_occupancy", "mesh_shape",
-    "template_shape", "raschig_ring", "raschig_ring_mesh", "trilobe", "trilobe_mesh",
+    "template_shape", "shape_surface_from_description", "raschig_ring", "raschig_ring_mesh", "trilobe", "trilobe_mesh",
     "trilobe_area_mm2",
 ]

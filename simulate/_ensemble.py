@@ -9,11 +9,16 @@ order, and every point of a sweep uses the same seeds (common random
 numbers: differences between parameter values are not blurred by seed
 noise).
 
-Executors (:func:`executor`): ``jobs=1`` runs in this process; ``jobs>1``
-a :class:`concurrent.futures.ProcessPoolExecutor` (spawned workers); ``scheduler=ADDRESS``
-submits to an existing Dask distributed scheduler (``tcp://host:8786``,
-or a :class:`distributed.LocalCluster`'s address). Results come back in
-task order.
+:func:`pack_repeat` packs repeat ``i`` of a base seed and stamps the rule
+into the bed's provenance; every command that packs repeats (``bedscan
+simulate --repeats``, ``sweep``, ``validate``, ``demo``) goes through it.
+
+Executors (:func:`executor`, the one process-pool helper): ``jobs=1`` runs
+in this process; ``jobs>1`` a :class:`concurrent.futures.ProcessPoolExecutor`
+(spawned workers); ``scheduler=ADDRESS`` submits to an existing Dask
+distributed scheduler (``tcp://host:8786``, or a
+:class:`distributed.LocalCluster`'s address). Results come back in task
+order, or as they finish with ``map(fn, items, ordered=False)``.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ import math
 import multiprocessing
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Sequence
@@ -35,14 +40,15 @@ from typing import Any, Callable, Iterable, Iterator, Sequence
 import numpy as np
 import pandas as pd
 
-from compare import Bed, BedscanError, atomic_path, bulk_voidage, radial_voidage, write_bed
+from compare import (Bed, BedscanError, __version__, atomic_path, bulk_voidage, radial_voidage,
+                     to_jsonable, wall_minimum, write_bed)
 
 from ._pack import pack
 from ._spec import BedSpec, spec_to_dict, spec_with
 
 __all__ = [
-    "EnsembleError", "RepeatResult", "EnsembleResult", "repeat_seeds", "sweep_points",
-    "executor", "run_ensemble", "write_ensemble",
+    "EnsembleError", "RepeatResult", "EnsembleResult", "repeat_seeds", "pack_repeat", "sweep_points",
+    "executor", "run_ensemble", "write_ensemble", "write_repeat_bed", "SEED_RULE",
 ]
 
 log = logging.getLogger(__name__)
@@ -71,6 +77,45 @@ def repeat_seeds(seed: int, n: int) -> list[int]:
         raise EnsembleError(f"repeats = {n!r}: expected a positive integer")
     return [int(np.random.SeedSequence(int(seed), spawn_key=(i,)).generate_state(1, np.uint64)[0])
             for i in range(int(n))]
+
+
+SEED_RULE = "SeedSequence(base_seed, spawn_key=(repeat,))"
+"""How :func:`repeat_seeds` derives a repeat's seed (stored in each repeat bed's provenance)."""
+
+
+def pack_repeat(spec: BedSpec, algorithm: str | None = None, base_seed: int | None = None,
+                repeat: int = 0, **pack_options: Any) -> Bed:
+    """Repeat ``repeat`` of ``base_seed``: ``pack(spec, algorithm, rng=repeat_seeds(base_seed, n)[repeat])``.
+
+    The seed depends on ``(base_seed, repeat)`` only (:func:`repeat_seeds`),
+    so the bed is the same whichever process packs it and however many
+    repeats there are. The bed's provenance gains ``ensemble`` =
+    ``{"repeat", "base_seed", "seed_rule"}``.
+
+    Parameters
+    ----------
+    spec : BedSpec
+    algorithm : {"digipac", "digicgp"}, optional
+        Default ``spec.run.algorithm``.
+    base_seed : int, optional
+        Default ``spec.run.seed``.
+    repeat : int
+        Repeat index, from 0.
+    **pack_options
+        Passed to :func:`simulate.pack` (``progress``, ``checkpoint``, ...).
+
+    Returns
+    -------
+    Bed
+    """
+    base = spec.run.seed if base_seed is None else base_seed
+    if isinstance(repeat, bool) or not isinstance(repeat, (int, np.integer)) or repeat < 0:
+        raise EnsembleError(f"repeat = {repeat!r}: expected a non-negative integer")
+    seed = repeat_seeds(base, int(repeat) + 1)[int(repeat)]
+    bed = pack(spec, algorithm, rng=seed, **pack_options)
+    prov = dict(bed.provenance)
+    prov["ensemble"] = {"repeat": int(repeat), "base_seed": int(base), "seed_rule": SEED_RULE}
+    return bed.replace(provenance=prov)
 
 
 def sweep_points(spec: BedSpec, params: dict[str, Sequence[Any]] | None
@@ -138,11 +183,7 @@ class RepeatResult:
 def _run_task(task: _Task) -> RepeatResult:
     """Pack one repeat and measure it (runs on a worker)."""
     wall0, cpu0 = time.perf_counter(), time.thread_time()
-    bed = pack(task.spec, task.algorithm, rng=task.seed)
-    prov = dict(bed.provenance)
-    prov["ensemble"] = {"repeat": task.repeat, "base_seed": task.spec.run.seed,
-                        "seed_rule": "SeedSequence(base_seed, spawn_key=(repeat,))"}
-    bed = bed.replace(provenance=prov)
+    bed = pack_repeat(task.spec, task.algorithm, task.spec.run.seed, task.repeat)
     bulk = bulk_voidage(bed)
     radial = radial_voidage(bed, task.n_rings)
     n = 0 if bed.particles is None else len(bed.particles)
@@ -156,15 +197,25 @@ def _run_task(task: _Task) -> RepeatResult:
 
 
 class _Serial:
-    def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+    def map(self, fn: Callable[[Any], Any], items: Iterable[Any], *, ordered: bool = True) -> Iterator[Any]:
         return map(fn, items)
+
+
+class _Pool:
+    def __init__(self, pool: ProcessPoolExecutor) -> None:
+        self.pool = pool
+
+    def map(self, fn: Callable[[Any], Any], items: Iterable[Any], *, ordered: bool = True) -> Iterator[Any]:
+        if ordered:
+            return self.pool.map(fn, items)
+        return (fut.result() for fut in as_completed([self.pool.submit(fn, item) for item in items]))
 
 
 class _Dask:
     def __init__(self, client: Any) -> None:
         self.client = client
 
-    def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+    def map(self, fn: Callable[[Any], Any], items: Iterable[Any], *, ordered: bool = True) -> Iterator[Any]:
         items = list(items)
         futures = self.client.map(fn, items, pure=False)
         for fut in futures:          # in task order
@@ -174,7 +225,11 @@ class _Dask:
 @contextlib.contextmanager
 def executor(jobs: int = 1, scheduler: str | None = None, *,
              connect_timeout_s: float = 30.0) -> Iterator[Any]:
-    """An object with ``map(fn, items)`` (results in order) for the repeats.
+    """The process pool of every ensemble: an object with ``map(fn, items, ordered=True)``.
+
+    ``map`` returns the results in task order, or with ``ordered=False`` as
+    they finish (local processes; a scheduler still returns them in order).
+    ``fn`` must be importable by the workers (a module-level function).
 
     Parameters
     ----------
@@ -215,7 +270,7 @@ def executor(jobs: int = 1, scheduler: str | None = None, *,
     # spawn: no fork of a process that may hold threads (numba, a Dask client)
     with ProcessPoolExecutor(max_workers=int(jobs),
                              mp_context=multiprocessing.get_context("spawn")) as pool:
-        yield pool
+        yield _Pool(pool)
 
 
 @dataclass(frozen=True, eq=False)
@@ -232,8 +287,8 @@ class EnsembleResult:
         One row per point: the swept values, ``n``, ``bulk_voidage_mean``,
         ``bulk_voidage_sd`` (sample sd, ``ddof=1``; NaN for ``n = 1``),
         ``pellets_mean``, ``pellets_sd``, ``wall_min_voidage_mean/_sd``
-        and ``wall_min_distance_dp_mean`` (first radial minimum from the
-        wall, within 1.5 dp).
+        and ``wall_min_distance_dp_mean`` (each repeat's first wall minimum,
+        :func:`compare.wall_minimum`).
     radial : pandas.DataFrame
         Long table: the swept values, ``ring``, ``wall_distance_dp``,
         ``voidage_mean``, ``voidage_sd``, ``n``.
@@ -261,12 +316,9 @@ def _sd(values: np.ndarray) -> float:
 
 
 def _wall_minimum(d: np.ndarray, e: np.ndarray) -> tuple[float, float]:
-    """Lowest radial voidage within 1.5 dp of the wall, and where."""
-    near = np.flatnonzero((d <= 1.5) & np.isfinite(e))
-    if near.size == 0:
-        return float("nan"), float("nan")
-    k = near[np.argmin(e[near])]
-    return float(e[k]), float(d[k])
+    """Voidage and wall distance (dp) of the first wall minimum (:func:`compare.wall_minimum`)."""
+    f = wall_minimum(d, e)
+    return f.voidage, f.wall_distance_dp
 
 
 def _summarise(points: list[dict[str, Any]], repeats: list[RepeatResult]
@@ -371,11 +423,9 @@ def run_ensemble(spec: BedSpec, *, repeats: int | None = None,
             results.append(res)
     values = [v for v, _ in pts]
     summary, radial = _summarise(values, results)
-    from bedscan._version import __version__
-
     prov = {"software": "bedscan", "version": __version__, "algorithm": algorithm,
             "base_seed": int(base), "repeats": int(n), "seeds": [str(s) for s in seeds],
-            "seed_rule": "SeedSequence(base_seed, spawn_key=(repeat,)).generate_state(1, uint64)",
+            "seed_rule": f"{SEED_RULE}.generate_state(1, uint64)",
             "swept": {k: list(v) for k, v in (params or {}).items()},
             "n_rings": n_rings, "sd": "sample standard deviation (ddof=1)",
             "spec": spec_to_dict(spec)}
@@ -425,11 +475,7 @@ def write_ensemble(result: EnsembleResult, out_dir: str | os.PathLike) -> dict[s
 
 
 def _records(table: pd.DataFrame) -> list[dict[str, Any]]:
-    out = []
-    for row in table.to_dict(orient="records"):
-        out.append({k: (None if isinstance(v, float) and not math.isfinite(v) else
-                        (v.item() if isinstance(v, np.generic) else v)) for k, v in row.items()})
-    return out
+    return [to_jsonable(row) for row in table.to_dict(orient="records")]
 
 
 def write_repeat_bed(out: str | os.PathLike, res: RepeatResult, values: dict[str, Any]) -> Path:

@@ -23,7 +23,7 @@ from typing import Any, Callable
 import numpy as np
 import pandas as pd
 
-from compare import INSERT, OUTSIDE, SOLID, Bed, BedscanError, atomic_path
+from compare import INSERT, OUTSIDE, SOLID, Bed, BedscanError, __version__, atomic_path
 
 from . import _kernels as K
 from ._shapes import box_size
@@ -309,8 +309,6 @@ class _Run:
 
     # -- result ---------------------------------------------------------------------
     def to_bed(self, seed: Any, seed_words: np.ndarray) -> Bed:
-        from bedscan._version import __version__
-
         st, h, S = self.st, self.h, self.S
         n = int(st["ctrl"][_C_N])
         nz = max(self.top_vox(), 1)

@@ -31,14 +31,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from compare import BedscanError
+from compare import BedscanError, data_dir
 
 from ._shapes import Cylinder, Shape, Sphere
 
 __all__ = [
     "SpecError", "SpecWarning", "BedSpec", "ColumnSpec", "TubeSpec", "ParticleSpec",
     "LatticeSpec", "PourSpec", "SettleSpec", "MotionSpec", "DigiCGPSpec", "TapSpec", "RunSpec",
-    "load_spec", "spec_from_dict", "spec_to_dict", "spec_with", "ALGORITHMS",
+    "load_spec", "spec_path", "spec_from_dict", "spec_to_dict", "spec_with", "ALGORITHMS",
 ]
 
 ALGORITHMS = ("digipac", "digicgp")
@@ -333,6 +333,20 @@ def spec_from_dict(data: dict[str, Any], source: str = "<spec>") -> BedSpec:
     if not isinstance(name, str):
         raise _err(source, "name", name, "expected a string")
     return _validated(BedSpec(name=name, source=source, **kwargs))
+
+
+def spec_path(name: str | os.PathLike) -> Path:
+    """The spec file of ``name``: a ``.toml`` path as given, else the project's ``data/beds/NAME.toml``.
+
+    Examples
+    --------
+    >>> spec_path("TA1").relative_to(spec_path("TA1").parents[1]).as_posix()
+    'beds/TA1.toml'
+    >>> spec_path("my/bed.toml").as_posix()
+    'my/bed.toml'
+    """
+    text = os.fspath(name)
+    return Path(text) if text.endswith(".toml") else data_dir() / "beds" / f"{text}.toml"
 
 
 def load_spec(path: str | os.PathLike) -> BedSpec:

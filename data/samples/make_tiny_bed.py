@@ -14,8 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bedscan._version import __version__
-from compare import Bed, write_bed
+from compare import Bed, __version__, write_bed
 
 SEED = 20261212
 DP_MM = 8.6

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 import trimesh
 
-from bedscan._cli import main
+from bedscan.cli import main
 from bedscan._export import (ExportError, container_surfaces, export_stl, pellet_surfaces,
                              quaternion_matrices, read_poses, voxel_surface, write_poses)
 from compare import PARTICLE_COLUMNS, SOLID, Bed, read_bed, write_bed

@@ -100,7 +100,7 @@ def test_identical_prediction_has_zero_error(beds):
 
 
 def test_different_geometry_interpolated_onto_measured_grid(beds):
-    from compare._report import _on_grid
+    from compare._comparison import _on_grid
 
     # a linear profile is reproduced exactly; points beyond the source grid or next to a NaN ring are NaN
     x_from = np.array([0.5, 1.5, 2.5, 3.5])
@@ -202,8 +202,9 @@ def test_paper_values_shown_for_a_paper_bed(tmp_path):
 def test_import_has_no_plotting_side_effects():
     import subprocess
     import sys
-    code = ("import sys, compare, compare._regress; "
-            "print(sorted(m for m in ('matplotlib', 'matplotlib.pyplot', 'scipy') if m in sys.modules))")
+    code = ("import sys, compare; "
+            "print(sorted(m for m in ('matplotlib', 'matplotlib.pyplot', 'scipy', 'simulate', 'bedscan') "
+            "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
 

@@ -40,7 +40,7 @@ def _fresh_warnings() -> None:
 
 
 def _run(argv: list[str]) -> int:
-    from bedscan._cli import main
+    from bedscan.cli import main
 
     _fresh_warnings()
     try:

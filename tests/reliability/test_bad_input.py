@@ -12,7 +12,7 @@ the inputs must be unchanged.
 Importing the toolkit costs most of a CLI call, so all invocations of the
 corpus run one after another in one fresh interpreter (``cli_driver.py``),
 each with its own stdout / stderr at the file-descriptor level and its own
-``bedscan._cli.main(argv)`` call, exactly as the console script makes it.
+``bedscan.cli.main(argv)`` call, exactly as the console script makes it.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import pytest
 
-from bedscan._cli import COMMANDS
+from bedscan.cli import COMMANDS
 from compare import write_bed
 
 from .corpus import ALL_CASES, Case, good_bed

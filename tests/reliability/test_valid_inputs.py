@@ -17,7 +17,7 @@ import pytest
 import tifffile
 from PIL import Image
 
-from bedscan._cli import COMMANDS, main
+from bedscan.cli import COMMANDS, main
 from compare import read_bed, slice_voidage
 
 from .corpus import SCAN_OPTIONS, good_sections, section_truth

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bedscan._cli import main
+from bedscan.cli import main
 from compare import read_bed, write_bed
 from simulate import CheckpointError, pack, spec_from_dict
 

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bedscan._cli import main
+from bedscan.cli import main
 from compare import bulk_voidage, radial_voidage, read_bed
 from simulate import spec_from_dict
 from simulate._ensemble import (EnsembleError, repeat_seeds, run_ensemble, sweep_points,

@@ -21,8 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bedscan._version import __version__
-from compare import INSERT, OUTSIDE, SOLID, Bed, write_bed
+from compare import INSERT, OUTSIDE, SOLID, Bed, __version__, write_bed
 
 SEED = 20261212
 DP_MM = 3.0

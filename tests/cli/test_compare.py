@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from bedscan._cli import main
+from bedscan.cli import main
 from compare import write_bed
 from tests.compare.beds import sphere_bed
 

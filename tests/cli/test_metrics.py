@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from bedscan._cli import main
+from bedscan.cli import main
 from compare import bulk_voidage, radial_voidage, read_bed, write_bed
 
 
@@ -90,7 +90,7 @@ def test_a_full_disk_is_one_line_naming_the_output(tmp_path, random_bed):
 
     good = write_bed(tmp_path / "bed.tif", random_bed(seed=1, shape=(30, 40, 40)))
     before = good.read_bytes()
-    script = ("import sys; from bedscan._cli import main; import compare, numpy as np;"
+    script = ("import sys; from bedscan.cli import main; import compare, numpy as np;"
               "bed = compare.read_bed(sys.argv[1]);"
               "compare.write_bed(sys.argv[1], bed.replace(phase=np.ascontiguousarray(bed.phase[::-1])))")
 

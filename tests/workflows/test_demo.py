@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from bedscan import procedural_bed, render
-from bedscan._cli import main
-from bedscan._demo import DemoError, find_samples, run_demo
+from bedscan.cli import main
+from bedscan.workflows import DemoError, find_samples, run_demo
 from compare import read_bed, write_bed
 from simulate import pack, repeat_seeds, spec_from_dict
 

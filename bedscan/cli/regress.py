@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from compare._regress import regress
-
 EXIT_DRIFT = 1
 
 
@@ -24,6 +22,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from bedscan.workflows import regress
+
     result = regress(args.folder, update=args.update, only=args.only)
     for line in result.lines():
         print(line)

@@ -7,21 +7,11 @@ import sys
 import time
 from pathlib import Path
 
-from compare import BedscanError
+from ._common import parse_numbers
 
 PAPER_BEDS = ("TA1", "TA2", "OA1", "OA2")
 PLAIN_BEDS = ("plain_cylinders", "plain_spheres")
 RESOLUTION_BED = "TA1"
-
-
-def _numbers(text: str, what: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise BedscanError(f"{what} {text!r}: expected comma-separated numbers") from None
-    if not values:
-        raise BedscanError(f"{what} {text!r}: no values")
-    return values
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -31,7 +21,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     "DigiCGP (repeats with the ensemble's seeds, on local processes), measure them with "
                     "compare, and write validation.html, table1.csv, radial.csv, features.csv and "
                     "summary.json into --out: Table 1 ours against the paper, radial plots in the "
-                    "paper's style, the issue's pass/fail targets, pellet-axis orientation, plain tubes "
+                    "paper's style, pass/fail targets, pellet-axis orientation, plain tubes "
                     "against the published correlations (--plain) and a resolution series of TA1.")
     p.add_argument("--out", default="validation", metavar="DIR", help="output folder (default: validation)")
     p.add_argument("--beds", default=",".join(PAPER_BEDS), metavar="TA1,TA2,...",
@@ -55,18 +45,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _spec(name: str):
-    from compare import data_dir
-    from simulate import load_spec
+    from simulate import load_spec, spec_path
 
-    path = Path(name) if name.endswith(".toml") else data_dir() / "beds" / f"{name}.toml"
-    return load_spec(path)
+    return load_spec(spec_path(name))
 
 
 def run(args: argparse.Namespace) -> int:
-    from compare import run_validation, write_validation
+    from bedscan.workflows import run_validation
+    from compare import write_validation
 
     t0 = time.perf_counter()
-    resolutions = _numbers(args.resolutions, "--resolutions")
+    resolutions = parse_numbers(args.resolutions, "--resolutions")
     beds = [_spec(n.strip()) for n in args.beds.split(",") if n.strip()]
     plain = [_spec(n) for n in PLAIN_BEDS] if args.plain else []
     res_bed = None if args.skip_resolution else _spec(RESOLUTION_BED)

@@ -40,7 +40,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ._export import export_stl, voxel_surface, write_poses, write_stl
+    from bedscan import export_stl, voxel_surface, write_poses, write_stl
 
     if not (args.stl or args.voxel_stl or args.poses):
         raise BedscanError("nothing to do: give --stl, --voxel-stl and/or --poses")

@@ -5,9 +5,9 @@ import shutil
 
 import pytest
 
-from bedscan._cli import main
+from bedscan.cli import main
 from compare import data_dir
-from compare._regress import METRICS, regress
+from bedscan.workflows import METRICS, regress
 
 REF = data_dir() / "reference" / "beds"
 

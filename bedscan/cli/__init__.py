@@ -1,8 +1,10 @@
-"""The ``bedscan`` console script: a thin shell over the library.
+"""The ``bedscan`` console script: a thin shell over the library and the workflows.
 
-Each subcommand lives in its own module ``bedscan/_cmd_<name>.py`` with two
-functions, ``add_parser(subparsers)`` and ``run(args) -> int``; this module
-only parses, dispatches and maps domain errors (:class:`compare.BedscanError`,
+Each subcommand lives in its own module, named like the command
+(``bedscan scan`` is :mod:`bedscan.cli.scan`), with two functions,
+``add_parser(subparsers)`` and ``run(args) -> int``: it parses, calls one
+library or workflow function and prints. This module only builds the
+parser, dispatches and maps domain errors (:class:`compare.BedscanError`,
 missing files) to one line on stderr and exit code 2.
 """
 
@@ -15,15 +17,15 @@ import logging
 import os
 import sys
 
-from compare import BedscanError
-
-from ._version import __version__
+from compare import BedscanError, __version__
 
 COMMANDS = ("metrics", "compare", "regress", "sweep", "export", "simulate", "scan", "render", "demo",
             "validate")
-"""Subcommand modules, in the order ``--help`` lists them."""
+"""Subcommands (modules of this package), in the order ``--help`` lists them."""
 
 EXIT_BAD_INPUT = 2
+
+__all__ = ["main", "build_parser", "COMMANDS", "EXIT_BAD_INPUT"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,12 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="more log output (-vv for debug)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
-        importlib.import_module(f"bedscan._cmd_{name}").add_parser(sub)
+        importlib.import_module(f"bedscan.cli.{name}").add_parser(sub)
     return parser
-
-
-class _ArgumentError(Exception):
-    pass
 
 
 _OS_PROBLEMS = {

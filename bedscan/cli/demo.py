@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from ._demo import DEFAULT_OUT, DEMO_REPEATS, DEMO_VOXELS_PER_DP, run_demo
+from bedscan.workflows.demo import DEFAULT_OUT, DEMO_REPEATS, DEMO_VOXELS_PER_DP, run_demo
 
 DEFAULT_JOBS = max(1, min(4, os.cpu_count() or 1))
 
@@ -14,8 +14,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "demo", help="the whole loop on the shipped samples (scan, DigiPac/DigiCGP, compare, report)",
         description="Scan the sample section photographs in data/samples, pack the matching bed with "
-                    "DigiPac and DigiCGP (4 repeats each at a reduced lattice resolution: within three minutes on two cores), compare "
-                    "and write the HTML report.")
+                    "DigiPac and DigiCGP (4 repeats each at a reduced lattice resolution), compare and write the HTML report.")
     p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
                    help=f"output folder (default ./{DEFAULT_OUT})")
     p.add_argument("--samples", metavar="DIR", help="sample folder (default: the project's data/samples)")

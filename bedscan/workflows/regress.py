@@ -31,7 +31,6 @@ reported when it changes, without failing: the tolerances decide.
 
 from __future__ import annotations
 
-import importlib
 import json
 import math
 import os
@@ -41,11 +40,9 @@ from typing import Any
 
 import numpy as np
 
-from ._bed import Bed
-from ._errors import BedscanError
-from ._io import atomic_path, read_bed
-from ._reference import data_dir
-from ._report import summarize_bed
+import simulate
+from bedscan import scan
+from compare import Bed, BedscanError, atomic_path, data_dir, read_bed, summarize_bed, to_jsonable
 
 __all__ = ["RegressError", "Drift", "BedCheck", "RegressResult", "regress", "bed_regress_metrics",
            "FORMAT", "METRICS"]
@@ -158,28 +155,16 @@ def _num(v: float, signed: bool = False) -> str:
     return f"{v:+.6g}" if signed else f"{v:.6g}"
 
 
-def _clean(v: Any) -> Any:
-    if isinstance(v, np.ndarray):
-        v = v.tolist()
-    if isinstance(v, (list, tuple)):
-        return [_clean(x) for x in v]
-    if isinstance(v, np.generic):
-        v = v.item()
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
-
-
 def bed_regress_metrics(bed: Bed, n_rings: int) -> dict[str, Any]:
     """The recorded metrics of a bed (JSON-ready; NaN as ``None``), plus ``phase_sha256``."""
     s = summarize_bed(bed, n_rings=n_rings)
     return {
-        "bulk_voidage": _clean(s.bulk.voidage), "surface_mm": _clean(s.bulk.surface_mm),
+        "bulk_voidage": to_jsonable(s.bulk.voidage), "surface_mm": to_jsonable(s.bulk.surface_mm),
         "bulk_n_slices": int(s.bulk.n_slices),
-        "wall_min_dp": _clean(s.wall_min.wall_distance_dp), "wall_min_voidage": _clean(s.wall_min.voidage),
-        "tube_peak_dp": _clean(s.tube_peak.wall_distance_dp),
-        "tube_peak_voidage": _clean(s.tube_peak.voidage),
-        "radial_voidage": _clean(s.radial.voidage), "slice_voidage": _clean(s.slices.voidage),
+        "wall_min_dp": to_jsonable(s.wall_min.wall_distance_dp), "wall_min_voidage": to_jsonable(s.wall_min.voidage),
+        "tube_peak_dp": to_jsonable(s.tube_peak.wall_distance_dp),
+        "tube_peak_voidage": to_jsonable(s.tube_peak.voidage),
+        "radial_voidage": to_jsonable(s.radial.voidage), "slice_voidage": to_jsonable(s.slices.voidage),
         "phase_sha256": s.phase_sha256,
     }
 
@@ -195,14 +180,12 @@ def _build(folder: Path, where: str, build: dict[str, Any]) -> Bed:
     if kind == "file":
         return read_bed(_resolve(folder, _key(build, "path", where)))
     if kind == "simulate":
-        sim = importlib.import_module("simulate")
-        spec = sim.load_spec(_resolve(folder, _key(build, "spec", where)))
+        spec = simulate.load_spec(_resolve(folder, _key(build, "spec", where)))
         try:
-            return sim.pack(spec, algorithm=build.get("algorithm"), rng=build.get("seed"))
+            return simulate.pack(spec, algorithm=build.get("algorithm"), rng=build.get("seed"))
         except BedscanError as exc:
             raise _BuildFailed(f"simulate.pack failed: {exc}") from None
     if kind == "scan":
-        bedscan = importlib.import_module("bedscan")
         sections = _resolve(folder, _key(build, "sections", where))
         if not sections.is_dir():
             raise RegressError(f"{where}: build.sections {sections} is not a folder")
@@ -213,7 +196,7 @@ def _build(folder: Path, where: str, build: dict[str, Any]) -> Bed:
                 raise RegressError(f"{where}: build.files {build['files']} match nothing in {sections}")
             source = files
         try:
-            return bedscan.scan(source, **dict(build.get("options", {})))
+            return scan(source, **dict(build.get("options", {})))
         except BedscanError as exc:
             raise _BuildFailed(f"bedscan.scan failed: {exc}") from None
     raise RegressError(f"{where}: build.kind = {kind!r}: must be 'file', 'simulate' or 'scan'")

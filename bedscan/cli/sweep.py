@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from compare import BedscanError
+from ._common import parse_params
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -19,7 +19,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("spec", metavar="SPEC.toml", help="bed spec")
     p.add_argument("--param", action="append", default=[], metavar="NAME=V1,V2,...",
                    help="dotted spec parameter and its values (repeatable: Cartesian product), "
-                        "e.g. motion.rebound_probability=0.2,0.3")
+                        "e.g. motion.rebound_probability=0.2,0.3; each value a TOML literal "
+                        "(true, 3, 0.5, \"text\") or plain text")
     p.add_argument("--repeats", type=int, default=None, help="repeats per point (default: spec)")
     p.add_argument("--algorithm", choices=("digipac", "digicgp"), default=None)
     p.add_argument("--seed", type=int, default=None, help="base seed (default: spec)")
@@ -34,34 +35,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def _value(text: str) -> Any:
-    low = text.strip().lower()
-    if low in ("true", "false"):
-        return low == "true"
-    for conv in (int, float):
-        try:
-            return conv(text)
-        except ValueError:
-            pass
-    return text.strip()
-
-
-def parse_params(items: list[str]) -> dict[str, list[Any]]:
-    """``["a.b=1,2", "c=x"]`` -> ``{"a.b": [1, 2], "c": ["x"]}``."""
-    out: dict[str, list[Any]] = {}
-    for item in items:
-        name, sep, values = item.partition("=")
-        if not sep or not name.strip() or not values.strip():
-            raise BedscanError(f"--param {item!r}: expected NAME=V1,V2,...")
-        if name.strip() in out:
-            raise BedscanError(f"--param {name.strip()}: given twice")
-        out[name.strip()] = [_value(v) for v in values.split(",") if v.strip()]
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
-    from simulate import load_spec, spec_with
-    from simulate._ensemble import run_ensemble, write_ensemble, write_repeat_bed
+    from simulate import load_spec, run_ensemble, spec_with, write_ensemble, write_repeat_bed
 
     spec = load_spec(args.spec)
     params = parse_params(args.param)

@@ -4,11 +4,8 @@
 packs the matching bed with DigiPac and DigiCGP (the bed spec named by the
 samples, or one derived from the scanned geometry), compares the
 predictions with the scan and writes the report. The lattice resolution
-is reduced so that the loop finishes within three minutes on a two-core
-machine (measured: 97-131 s wall one repeat after another from a cold
-numba cache on a shared machine; 90 s with the repeats on two processes
-while another job held both cores); the settings are written into the
-report's notes:
+is reduced so that the loop takes minutes rather than hours; the settings
+are written into the report's notes:
 
 * ``voxels_per_dp`` (default :data:`DEMO_VOXELS_PER_DP`, where the bed
   specs use 16);
@@ -25,8 +22,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from compare import (Bed, BedscanError, bulk_voidage, compare_beds, data_dir, percent_error, read_bed,
-                     read_bed_header, write_bed, write_report)
+import simulate
+from bedscan import scan
+from compare import (Bed, BedscanError, bulk_voidage, compare_beds, data_dir, load_reference,
+                     match_reference, percent_error, read_bed, read_bed_header, write_bed, write_report)
 
 __all__ = ["run_demo", "DemoResult", "DemoError", "find_samples", "SampleSet",
            "DEMO_VOXELS_PER_DP", "DEMO_REPEATS", "DEFAULT_OUT"]
@@ -145,23 +144,16 @@ def find_samples(folder: str | Path | None = None) -> SampleSet:
 
 
 def _matching_spec(options: dict[str, Any]) -> Path | None:
-    from compare import load_reference
-
-    for name, row in load_reference().table1.iterrows():
-        same = (abs(options["particle_mm"] - float(row["dp_mm"])) <= 0.03 * float(row["dp_mm"])
-                and abs(options["column_mm"] - float(row["column_mm"])) <= 0.03 * float(row["column_mm"])
-                and options["n_tubes"] == int(row["n_tubes"])
-                and (options["n_tubes"] == 0
-                     or abs(options.get("tube_mm", 0.0) - float(row["tube_mm"])) <= 0.1 * float(row["tube_mm"])))
-        if same:
-            path = data_dir() / "beds" / f"{name}.toml"
-            return path if path.is_file() else None
-    return None
+    """The spec of the paper's bed whose geometry the scan options describe, if it is shipped."""
+    tubes = [float(options.get("tube_mm", 0.0))] * int(options["n_tubes"])
+    name = match_reference(options["particle_mm"], options["column_mm"], tubes, load_reference())
+    if name is None:
+        return None
+    path = simulate.spec_path(name)
+    return path if path.is_file() else None
 
 
 def _spec_for(samples: SampleSet, measured: Bed, voxels_per_dp: float):
-    import simulate
-
     if samples.spec is not None:
         spec = simulate.load_spec(samples.spec)
         try:
@@ -230,10 +222,6 @@ def run_demo(out_dir: str | Path = DEFAULT_OUT, *, samples: str | Path | None = 
     -------
     DemoResult
     """
-    import simulate
-
-    from . import scan
-
     if int(repeats) < 1:
         raise DemoError(f"repeats must be >= 1, got {repeats!r}")
     if int(jobs) < 1:

@@ -1,17 +1,16 @@
-"""bedscan validate: a tiny run (one fake TA1 at low resolution, tiny plain tubes) checked on its values."""
+"""run_validation: a tiny run (one fake TA1 at low resolution, tiny plain tubes) checked on its values."""
 
 import json
-import math
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from bedscan._cli import main
-from compare import (Bed, benyahia_oneill_2005_spheres, bulk_voidage, de_klerk_2003_spheres,
+from compare import (benyahia_oneill_2005_spheres, bulk_voidage, de_klerk_2003_spheres,
                      dixon_1988_cylinders, dixon_1988_spheres, equivalent_volume_diameter,
                      percent_error)
-from compare._validate import ValidationError, orientation, run_validation, write_validation
+from bedscan.workflows import run_validation
+from compare import ValidationError, write_validation
 from simulate import pack, repeat_seeds, spec_from_dict
 
 # a fake, tiny "TA1": the paper's name (so Table 1's values are shown), a 24 mm column
@@ -108,34 +107,8 @@ def test_files_html_and_summary(result, files):
     assert seeds == repeat_seeds(3, 2)
 
 
-def test_orientation_of_known_axes():
-    # column R = 10 mm at (10, 10); dp = 1 mm; pellets at z = 5 mm
-    t = pd.DataFrame({
-        "id": [1, 2, 3, 4], "z_mm": [5.0, 5.0, 5.0, 50.0], "y_mm": [10.0, 10.0, 10.0, 10.0],
-        "x_mm": [19.5, 19.5, 12.0, 19.5], "qw": 1.0, "qx": 0.0, "qy": 0.0, "qz": 0.0,
-        # 1: tangential (along y) at the wall; 2: radial (along x) at the wall; 3: bulk, tilted 60 deg
-        "axis_z": [0.0, 0.0, 0.5, 1.0], "axis_y": [1.0, 0.0, 0.0, 0.0],
-        "axis_x": [0.0, 1.0, math.sqrt(0.75), 0.0]})
-    bed = Bed(np.zeros((60, 20, 20), np.uint8), spacing_mm=(1, 1, 1), axis_yx_mm=(10, 10), radius_mm=10,
-              particle_diameter_mm=1, particles=t)
-    o = orientation([bed], [(0.0, 10.0)])  # pellet 4 lies above the range
-    assert (o.n_near_wall, o.n_bulk) == (2, 1)
-    assert o.fraction_parallel_to_wall == 0.5
-    assert o.mean_cos_wall_near_wall == pytest.approx(0.5)
-    assert o.mean_cos_z_bulk == pytest.approx(0.5)
-    np.testing.assert_allclose(o.hist_cos_wall_near_wall[[0, -1]], [0.5, 0.5])
-    assert o.hist_cos_z_bulk[5] == 1.0 and o.fraction_vertical_bulk == 0.0
-
-
 def test_bad_arguments():
     with pytest.raises(ValidationError, match="not one of the paper's beds"):
         run_validation([spec_from_dict(dict(TINY_TA1, name="XY9"))], repeats=1)
     with pytest.raises(ValidationError, match="resolution repeats"):
         run_validation([], resolution_bed=spec_from_dict(TINY_TA1), repeats=1)
-
-
-def test_cli_bad_input(tmp_path, capsys):
-    assert main(["validate", "--out", str(tmp_path), "--resolutions", "8,x"]) == 2
-    assert "--resolutions '8,x'" in capsys.readouterr().err
-    assert main(["validate", "--out", str(tmp_path), "--beds", "NOPE"]) == 2
-    assert "NOPE.toml" in capsys.readouterr().err

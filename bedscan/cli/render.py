@@ -6,6 +6,8 @@ import argparse
 
 from compare import read_bed
 
+from ._common import stage_progress
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -33,19 +35,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from . import render
-    from ._progress import StageProgress
+    from bedscan import render
 
     bed = read_bed(args.bed)
-    progress = None if args.quiet else StageProgress("render")
-    try:
+    with stage_progress("render", args.quiet) as progress:
         truth = render(bed, args.out, rng=args.seed, pixel_mm=args.pixel_mm,
                        image_px=args.image_px, fmt=args.format, quality=args.quality,
                        blur_px=args.blur_px, noise=args.noise, illumination=args.illumination,
                        shift_px=args.shift_px, rotation_deg=args.rotation_deg, progress=progress)
-    finally:
-        if progress is not None:
-            progress.close()
     print(f"{args.out}: {len(truth.files)} synthetic section images at {truth.pixel_mm:.5f} mm/px "
           f"(seed {args.seed}), truth in {truth.path}")
     return 0

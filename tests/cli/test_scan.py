@@ -5,7 +5,7 @@ import pytest
 from PIL import Image
 
 from bedscan import ScanError, procedural_bed, render, scan
-from bedscan._cli import main
+from bedscan.cli import main
 from compare import read_bed, write_bed
 
 
@@ -64,7 +64,7 @@ def test_manual_threshold_is_recorded(stack):
 
 def test_scan_and_render_commands(stack, tmp_path, capsys, caplog):
     out = tmp_path / "bed.tif"
-    with caplog.at_level("INFO", logger="bedscan._progress"):
+    with caplog.at_level("INFO", logger="bedscan.cli._common"):
         rc = main(["scan", str(stack / "sections"), "--out", str(out), "--particle-mm", "8.6",
                    "--tubes", "3", "--qa", str(tmp_path / "qa")])
     assert rc == 0

@@ -1,9 +1,12 @@
 """``bedscan simulate SPEC.toml --out BED.tif``: pack a bed with DigiPac or DigiCGP.
 
-Repeats run in parallel processes (``--jobs``); with one repeat the bed is
-``pack(spec, rng=SEED)`` written to ``BED.tif``; with ``N > 1`` repeat ``i``
-uses seed ``simulate._ensemble.repeat_seeds(SEED, N)[i]`` (independent
-streams, the seeds ``bedscan sweep`` uses) and is written to ``BED_r<i>.tif``. Each bed is summarised through :mod:`compare` (bulk voidage).
+Repeats run in parallel processes (``--jobs``, :func:`simulate.executor`);
+with one repeat the bed is ``pack(spec, rng=SEED)`` written to ``BED.tif``;
+with ``N > 1`` repeat ``i`` is ``simulate.pack_repeat(spec, base_seed=SEED,
+repeat=i)`` (seed ``simulate.repeat_seeds(SEED, N)[i]``: independent
+streams, the seeds ``bedscan sweep`` uses) and is written to
+``BED_r<i>.tif``. Each bed is summarised through :mod:`compare` (bulk
+voidage).
 A run writes a checkpoint ``BED.tif.ckpt.npz`` every ``--checkpoint-every``
 seconds; after a kill, the same command with ``--resume`` finishes to the
 bed an uninterrupted run gives.
@@ -13,15 +16,14 @@ from __future__ import annotations
 
 import argparse
 import math
-import multiprocessing
 import sys
 import time
-import tomllib
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 from compare import bulk_voidage, write_bed
+
+from ._common import parse_set
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -51,22 +53,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def _parse_set(items: list[str]) -> list[tuple[str, Any]]:
-    from simulate import SpecError
-
-    out = []
-    for item in items:
-        name, sep, text = item.partition("=")
-        if not sep or not name:
-            raise SpecError(f"--set {item!r}: expected NAME=VALUE")
-        try:
-            value = tomllib.loads(f"v = {text}")["v"]
-        except tomllib.TOMLDecodeError:
-            value = text
-        out.append((name.strip(), value))
-    return out
-
-
 def _outputs(out: Path, repeats: int) -> list[Path]:
     if repeats == 1:
         return [out]
@@ -74,9 +60,10 @@ def _outputs(out: Path, repeats: int) -> list[Path]:
 
 
 def _simulate_one(spec_path: str, overrides: list[tuple[str, Any]], algorithm: str | None,
-                  seed: int, out: str, every: float | None, resume: bool, label: str,
+                  seed: int, repeat: int | None, out: str, every: float | None, resume: bool, label: str,
                   quiet: bool) -> dict[str, Any]:
-    from simulate import load_spec, pack, spec_with
+    """Pack one bed and write it: ``pack(spec, rng=seed)``, or repeat ``repeat`` of base seed ``seed``."""
+    from simulate import load_spec, pack, pack_repeat, repeat_seeds, spec_with
 
     spec = load_spec(spec_path)
     for name, value in overrides:
@@ -94,8 +81,13 @@ def _simulate_one(spec_path: str, overrides: list[tuple[str, Any]], algorithm: s
               file=sys.stderr, flush=True)
 
     t0 = time.monotonic()
-    bed = pack(spec, algorithm, seed, progress=show, checkpoint=f"{out}.ckpt.npz",
-               checkpoint_every_s=every, resume=resume)
+    options = {"progress": show, "checkpoint": f"{out}.ckpt.npz", "checkpoint_every_s": every,
+               "resume": resume}
+    if repeat is None:
+        bed = pack(spec, algorithm, seed, **options)
+    else:
+        bed = pack_repeat(spec, algorithm, seed, repeat, **options)
+        seed = repeat_seeds(seed, repeat + 1)[repeat]
     write_bed(out, bed)
     bv = bulk_voidage(bed)
     return {"out": out, "seed": seed, "pellets": len(bed.particles), "voidage": bv.voidage,
@@ -108,14 +100,13 @@ def _simulate_job(job: tuple[Any, ...]) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from simulate import SpecError, load_spec, spec_with
-    from simulate._ensemble import repeat_seeds
+    from simulate import SpecError, executor, load_spec, repeat_seeds, spec_with
 
     if args.repeats < 1:
         raise SpecError(f"--repeats {args.repeats}: must be >= 1")
     if args.jobs < 1:
         raise SpecError(f"--jobs {args.jobs}: must be >= 1")
-    overrides = _parse_set(args.set)
+    overrides = parse_set(args.set)
     spec = load_spec(args.spec)                      # validate before starting workers
     for name, value in overrides:
         spec = spec_with(spec, name, value)
@@ -123,26 +114,17 @@ def run(args: argparse.Namespace) -> int:
     if seed0 < 0:
         raise SpecError(f"--seed {seed0}: must be >= 0")
     seeds = [seed0] if args.repeats == 1 else repeat_seeds(seed0, args.repeats)
+    repeats = [None] if args.repeats == 1 else list(range(args.repeats))
     outs = _outputs(Path(args.out), args.repeats)
     if not outs[0].parent.is_dir():
         raise SpecError(f"{args.out}: output folder {outs[0].parent} does not exist")
-    jobs = [(str(args.spec), overrides, args.algorithm, seed, str(o), args.checkpoint_every,
+    jobs = [(str(args.spec), overrides, args.algorithm, seed0, i, str(o), args.checkpoint_every,
              args.resume, f"{spec.name} seed {seed}", args.quiet)
-            for seed, o in zip(seeds, outs)]
-    if args.scheduler is not None:
-        from simulate._ensemble import executor
-
-        jobs = [(str(Path(j[0]).resolve()), *j[1:4], str(Path(j[4]).resolve()), *j[5:])
-                for j in jobs]
-        with executor(scheduler=args.scheduler) as ex:
-            results = list(ex.map(_simulate_job, jobs))
-    elif args.jobs == 1 or len(jobs) == 1:
-        results = [_simulate_one(*j) for j in jobs]
-    else:
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=min(args.jobs, len(jobs)), mp_context=ctx) as pool:
-            futures = [pool.submit(_simulate_one, *j) for j in jobs]
-            results = [f.result() for f in futures]
+            for seed, i, o in zip(seeds, repeats, outs)]
+    if args.scheduler is not None:       # the workers may run elsewhere: absolute paths
+        jobs = [(str(Path(j[0]).resolve()), *j[1:5], str(Path(j[5]).resolve()), *j[6:]) for j in jobs]
+    with executor(min(args.jobs, len(jobs)), args.scheduler) as ex:
+        results = list(ex.map(_simulate_job, jobs))
     for r in results:
         print(f"wrote {r['out']}: {r['name']} {r['algorithm']} seed {r['seed']}, "
               f"{r['pellets']} pellets, bulk voidage {r['voidage']:.4f} "

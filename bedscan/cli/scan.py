@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from compare import BedError, bulk_voidage, write_bed
+
+from ._common import require_parent_folder, stage_progress
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -37,21 +38,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from . import scan
-    from ._progress import StageProgress
+    from bedscan import scan
 
-    out = Path(args.out)
-    if not out.parent.is_dir() and str(out.parent):
-        raise BedError(f"{out}: output folder {out.parent} does not exist")
-    progress = None if args.quiet else StageProgress("scan")
-    try:
+    out = require_parent_folder(args.out, BedError)
+    with stage_progress("scan", args.quiet) as progress:
         bed = scan(args.sections, particle_mm=args.particle_mm, column_mm=args.column_mm,
                    slice_mm=args.slice_mm, n_tubes=args.tubes, tube_mm=args.tube_mm,
                    threshold=args.threshold, solid=args.solid, qa_dir=args.qa,
                    qa_delta=args.qa_delta, progress=progress)
-    finally:
-        if progress is not None:
-            progress.close()
     write_bed(out, bed)
     prov = bed.provenance
     flagged = sum(1 for s in prov["slices"] if s["flags"])

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import io
 
-from bedscan._progress import StageProgress
+from bedscan.cli._common import StageProgress
 
 
 class _Terminal(io.StringIO):
@@ -45,7 +45,7 @@ def test_close_adds_nothing_after_a_finished_stage_or_off_a_terminal():
 def test_off_a_terminal_finished_stages_go_to_the_log_not_stderr(caplog):
     log = io.StringIO()
     progress = StageProgress("scan", stream=log)
-    with caplog.at_level("INFO", logger="bedscan._progress"):
+    with caplog.at_level("INFO", logger="bedscan.cli._common"):
         progress("load", 50, 50)
     assert log.getvalue() == ""
     assert [r.getMessage().split(" (")[0] for r in caplog.records] == ["scan: load 50/50"]

@@ -1,0 +1,21 @@
+"""Workflows: everything that chains more than one stage (pack, scan, measure, report).
+
+* :func:`run_validation`: pack the paper's beds with DigiPac and DigiCGP and
+  validate them against Table 1 (:func:`compare.validation_from_beds`);
+* :func:`regress`: rebuild the reference beds (stored file, packing, scan)
+  and check their metrics against the stored ones;
+* :func:`run_demo`: scan the sample sections, pack the matching bed, compare,
+  write the report.
+
+``import bedscan`` does not import this package; the command line does.
+"""
+
+from .demo import DEFAULT_OUT, DEMO_REPEATS, DEMO_VOXELS_PER_DP, DemoError, DemoResult, SampleSet, find_samples, run_demo
+from .regress import (FORMAT, METRICS, BedCheck, Drift, RegressError, RegressResult, bed_regress_metrics,
+                      default_folder, regress)
+from .validate import run_validation
+
+__all__ = ["run_validation", "regress", "RegressResult", "RegressError", "BedCheck", "Drift",
+           "bed_regress_metrics", "default_folder", "METRICS", "FORMAT",
+           "run_demo", "DemoResult", "DemoError", "find_samples", "SampleSet",
+           "DEMO_VOXELS_PER_DP", "DEMO_REPEATS", "DEFAULT_OUT"]

@@ -1,0 +1,185 @@
+"""Validation against the seed paper: pack the beds, then measure them in :mod:`compare`.
+
+:func:`run_validation` packs every bed with DigiPac and DigiCGP (repeat
+``i`` of a base seed by :func:`simulate.pack_repeat`, on the local
+processes of :func:`simulate.executor`, longest jobs first), then hands
+the beds to :func:`compare.validation_from_beds`, which measures and judges
+them; :func:`compare.write_validation` writes the report.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Callable, Literal, Sequence
+
+from compare import (Bed, BedRepeats, Reference, ValidationError, ValidationResult, bulk_voidage,
+                     load_reference, validation_from_beds)
+from simulate import ALGORITHMS, BedSpec, executor, pack_repeat, spec_to_dict, spec_with
+
+__all__ = ["run_validation"]
+
+log = logging.getLogger(__name__)
+
+_Key = tuple[str, str, float, int]   # (spec name, algorithm, voxels per dp, repeat)
+
+
+@dataclass(frozen=True)
+class _Job:
+    key: _Key
+    spec: BedSpec
+    algorithm: str
+    base_seed: int
+    cost: float
+
+
+def _pack_job(job: _Job) -> tuple[_Key, Bed, float]:
+    """Pack one repeat (runs on a worker); the bed comes back without labels."""
+    t0 = time.perf_counter()
+    bed = pack_repeat(job.spec, job.algorithm, job.base_seed, job.key[3])
+    return job.key, bed.replace(labels=None), time.perf_counter() - t0
+
+
+def _cost(spec: BedSpec, algorithm: str) -> float:
+    """Relative cost estimate, only to start the longest jobs first."""
+    d = spec.column.diameter_mm / spec.particle.diameter_mm
+    h = spec.column.fill_height_mm / spec.particle.diameter_mm
+    return d * d * h * spec.lattice.voxels_per_dp ** 3 * (2.5 if algorithm == "digicgp" else 1.0)
+
+
+def _run_jobs(jobs: list[_Job], n_workers: int, progress: Callable[[str], None] | None) -> dict[_Key, Bed]:
+    order = sorted(jobs, key=lambda j: -j.cost)
+    out: dict[_Key, Bed] = {}
+    with executor(n_workers) as ex:
+        for key, bed, wall_s in ex.map(_pack_job, order, ordered=False):
+            out[key] = bed
+            if progress is not None:
+                progress(f"{key[0]} {key[1]} {key[2]:g} vpd repeat {key[3]}: "
+                         f"bulk voidage {bulk_voidage(bed).voidage:.4f}, {wall_s:.1f} s "
+                         f"[{len(out)}/{len(order)}]")
+    return out
+
+
+def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), repeats: int = 4,
+                   jobs: int = 1, seed: int | None = None, voxels_per_dp: float | None = None,
+                   resolution_bed: BedSpec | None = None, resolutions: Sequence[float] = (8, 12, 16, 24),
+                   resolution_repeats: int | None = None, n_rings: int = 50,
+                   radial_slices: Literal["bulk", "all"] = "all", reference: Reference | None = None,
+                   progress: Callable[[str], None] | None = None) -> ValidationResult:
+    """Pack the paper's beds (and plain tubes, and a resolution series) and measure them.
+
+    Parameters
+    ----------
+    beds : sequence of simulate.BedSpec
+        The paper's beds; each ``spec.name`` must be a bed of Table 1
+        (``TA1``, ``TA2``, ``OA1``, ``OA2``), whose paper values are shown.
+    plain : sequence of simulate.BedSpec, optional
+        Plain-tube beds (no inserts) compared with the correlations.
+    repeats : int, optional
+        Repeats per bed and algorithm (default 4, as the paper).
+    jobs : int, optional
+        Local worker processes (1 = this process).
+    seed : int, optional
+        Base seed (default: each spec's ``run.seed``); repeat ``i`` packs with
+        ``simulate.repeat_seeds(seed, repeats)[i]``.
+    voxels_per_dp : float, optional
+        Lattice resolution of every bed (default: each spec's).
+    resolution_bed : simulate.BedSpec, optional
+        Bed of the resolution series (DigiCGP only); ``None`` skips it.
+        Points at the main resolution reuse the main run's beds (same spec
+        and seeds give the same beds).
+    resolutions : sequence of float, optional
+        Voxels per dp of the series.
+    resolution_repeats : int, optional
+        Repeats per resolution (default ``repeats``; at least 2).
+    n_rings : int, optional
+        Radial rings (default 50).
+    radial_slices : {"all", "bulk"}, optional
+        Slices the rings accumulate: ``"all"`` (default, the paper's choice:
+        every slice below the free surface) or the bulk slices.
+    reference : Reference, optional
+        The paper's values (default :func:`compare.load_reference`).
+    progress : callable, optional
+        Called with one line per finished repeat.
+
+    Returns
+    -------
+    compare.ValidationResult
+
+    Raises
+    ------
+    compare.ValidationError
+        A bed not in Table 1, too few repeats, a bad resolution.
+    """
+    reference = load_reference() if reference is None else reference
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        raise ValidationError(f"repeats = {repeats!r}: expected a positive integer")
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ValidationError(f"jobs = {jobs!r}: expected a positive integer")
+    if radial_slices not in ("bulk", "all"):
+        raise ValidationError(f"radial_slices = {radial_slices!r}: expected 'all' or 'bulk'")
+    res_n = repeats if resolution_repeats is None else resolution_repeats
+    if resolution_bed is not None and (isinstance(res_n, bool) or not isinstance(res_n, int) or res_n < 2):
+        raise ValidationError(f"resolution repeats = {res_n!r}: expected an integer >= 2 (an sd needs two)")
+    for spec in beds:
+        if spec.name not in reference.table1.index:
+            raise ValidationError(f"{spec.source}: bed {spec.name!r} is not one of the paper's beds "
+                                  f"{list(reference.table1.index)}")
+    if not beds and not plain and resolution_bed is None:
+        raise ValidationError("nothing to validate: no beds, no plain beds, no resolution series")
+
+    def at(spec: BedSpec, vpd: float | None) -> BedSpec:
+        return spec if vpd is None else spec_with(spec, "lattice.voxels_per_dp", float(vpd))
+
+    main = [at(s, voxels_per_dp) for s in beds]
+    plain_specs = [at(s, voxels_per_dp) for s in plain]
+    jobs_by_key: dict[_Key, _Job] = {}
+    specs_by_key: dict[tuple[str, float], BedSpec] = {}
+
+    def add(spec: BedSpec, algorithm: str, n: int) -> None:
+        base = spec.run.seed if seed is None else int(seed)
+        vpd = float(spec.lattice.voxels_per_dp)
+        prev = specs_by_key.setdefault((spec.name, vpd), spec)
+        if prev != spec:
+            raise ValidationError(f"two different specs named {spec.name!r} at {vpd:g} voxels per dp")
+        for i in range(n):
+            key = (spec.name, algorithm, vpd, i)
+            jobs_by_key.setdefault(key, _Job(key=key, spec=spec, algorithm=algorithm, base_seed=base,
+                                             cost=_cost(spec, algorithm)))
+
+    for spec in main + plain_specs:
+        for alg in ALGORITHMS:
+            add(spec, alg, repeats)
+    res_specs = []
+    if resolution_bed is not None:
+        for vpd in resolutions:
+            if not (isinstance(vpd, (int, float)) and math.isfinite(vpd) and vpd > 0):
+                raise ValidationError(f"resolution {vpd!r}: expected a positive number of voxels per dp")
+            s = at(resolution_bed, vpd)
+            res_specs.append(s)
+            add(s, "digicgp", res_n)
+    log.info("validation: %d packing jobs on %d worker(s)", len(jobs_by_key), jobs)
+    packed = _run_jobs(list(jobs_by_key.values()), jobs, progress)
+
+    def repeats_of(spec: BedSpec, n: int, algs: Sequence[str] = ALGORITHMS) -> BedRepeats:
+        vpd = float(spec.lattice.voxels_per_dp)
+        return BedRepeats(name=spec.name, spec=spec_to_dict(spec),
+                          beds={a: [packed[(spec.name, a, vpd, i)] for i in range(n)] for a in algs})
+
+    parameters: dict[str, Any] = {
+        "repeats": repeats, "base_seed": "each spec's run.seed" if seed is None else int(seed),
+        "seed_rule": "repeat i packs with simulate.repeat_seeds(base_seed, n)[i] = "
+                     "SeedSequence(base_seed, spawn_key=(i,)).generate_state(1, uint64)[0]",
+        "voxels_per_dp": "each spec's" if voxels_per_dp is None else float(voxels_per_dp),
+        "resolution_repeats": res_n if resolution_bed is not None else None,
+        "resolutions": [float(v) for v in resolutions] if resolution_bed is not None else [],
+    }
+    return validation_from_beds(
+        [repeats_of(s, repeats) for s in main], [repeats_of(s, repeats) for s in plain_specs],
+        resolution_bed=None if resolution_bed is None else resolution_bed.name,
+        resolution={float(s.lattice.voxels_per_dp): repeats_of(s, res_n, ("digicgp",)).beds["digicgp"]
+                    for s in res_specs},
+        resolution_voxels_per_dp=None if resolution_bed is None else float(resolution_bed.lattice.voxels_per_dp),
+        n_rings=n_rings, radial_slices=radial_slices, reference=reference, parameters=parameters)

@@ -1,0 +1,325 @@
+"""The validation report: Table-1 table, radial features, figures, files.
+
+:func:`write_validation` writes a :class:`~compare.ValidationResult` (from
+:func:`compare.validation_from_beds`) as ``validation.html``,
+``table1.csv``, ``radial.csv``, ``features.csv`` and ``summary.json``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ._comparison import GroupSummary
+from ._html import CSS, img, num, pm, source_label, table
+from ._orientation import NEAR_WALL_DP, PARALLEL_COS
+from ._reference import percent_error
+from ._validation import (ALGORITHMS, CALIBRATION, PlainValidation, Target, ValidationError,
+                          ValidationResult, slices_text)
+from ._writers import write_csv, write_json, write_text
+
+__all__ = ["write_validation", "table1_frame", "radial_frame", "features_frame", "resolution_sentence"]
+
+
+def table1_frame(result: ValidationResult) -> pd.DataFrame:
+    """The Table-1-style table: one row per bed, ours against the paper."""
+    rows = []
+    for b in result.beds:
+        r = b.reference
+        spec = b.spec
+        dp = float(spec["particle"]["diameter_mm"])
+        row = {"bed": b.name, "dp_mm": dp, "dt_over_dp": float(spec["column"]["diameter_mm"]) / dp,
+               "n_tubes": len(spec.get("tubes", [])), "measured": r["measured"],
+               "paper_digipac": r["digipac"], "paper_digicgp": r["digicgp"]}
+        for alg in ("digipac", "digicgp"):
+            g = b.group(alg)
+            row[f"ours_{alg}_mean"] = g.bulk_mean
+            row[f"ours_{alg}_sd"] = g.bulk_sd
+            row[f"ours_{alg}_n"] = g.n
+        for alg in ("digipac", "digicgp"):
+            row[f"ours_{alg}_percent_error"] = b.percent_error(alg)
+        row["paper_digicgp_percent_error"] = r["percent_error_cgp"]
+        row["paper_digipac_percent_error"] = float(percent_error(r["digipac"], r["measured"]))
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def radial_frame(result: ValidationResult) -> pd.DataFrame:
+    """Ring table of every bed (paper and plain): ours per algorithm mean, sd, n."""
+    frames = []
+    for item in list(result.beds) + list(result.plain):
+        f = item.comparison.radial_frame().drop(columns=["measured"])
+        f.insert(0, "bed", item.name)
+        if isinstance(item, PlainValidation):
+            for k, v in item.radial_correlations.items():
+                f[k.split(",")[0].lower().replace(" ", "_").replace("(", "").replace(")", "")] = v
+        frames.append(f)
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def features_frame(result: ValidationResult) -> pd.DataFrame:
+    """Wall minimum and tube peak: the paper's quoted values against ours (repeat-mean profile)."""
+    rows = []
+    for b in result.beds:
+        paper = {(str(p["feature"]), str(p["source_model"])): p for p in b.paper_features}
+        for feat in ("wall_min", "tube_peak"):
+            for model in ("measured", "digicgp", "digipac"):
+                p = paper.get((feat, model))
+                row = {"bed": b.name, "feature": feat, "model": model,
+                       "paper_position_dp_lo": None if p is None else p["wall_distance_dp_lo"],
+                       "paper_position_dp_hi": None if p is None else p["wall_distance_dp_hi"],
+                       "paper_voidage": None if p is None else p["voidage"],
+                       "ours_position_dp": math.nan, "ours_position_sd_dp": math.nan,
+                       "ours_voidage": math.nan, "ours_voidage_sd": math.nan, "ours_n": 0}
+                if model != "measured":
+                    g = b.group(model)
+                    f, sd = (g.wall_min, g.wall_min_sd) if feat == "wall_min" else (g.tube_peak, g.tube_peak_sd)
+                    row.update(ours_position_dp=f.wall_distance_dp, ours_position_sd_dp=sd.wall_distance_dp,
+                               ours_voidage=f.voidage, ours_voidage_sd=sd.voidage, ours_n=g.n)
+                if p is None and model == "measured":
+                    continue
+                rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def resolution_sentence(result: ValidationResult) -> str:
+    """What the resolution series says about the default resolution (from the numbers)."""
+    pts = {p.voxels_per_dp: p for p in result.resolution}
+    d = result.default_voxels_per_dp
+    finer = [v for v in pts if v > d]
+    if d not in pts or not finer:
+        return (f"The series does not contain the default {d:g} voxels per dp and a finer one, so it "
+                f"cannot say whether the default has converged.")
+    f = pts[max(finer)]
+    p = pts[d]
+    diff = f.mean - p.mean
+    se = math.sqrt((p.sd ** 2 / p.n if math.isfinite(p.sd) else 0.0)
+                   + (f.sd ** 2 / f.n if math.isfinite(f.sd) else 0.0))
+    rel = 100.0 * diff / p.mean
+    trend = ", ".join(f"{v:g}: {pts[v].mean:.4f}" for v in sorted(pts))
+    head = (f"DigiCGP bulk voidage of {result.resolution_bed} by voxels per dp ({trend}). From the "
+            f"default {d:g} to {f.voxels_per_dp:g} voxels per dp it changes by {diff:+.4f} ({rel:+.2f} %), "
+            f"standard error of the difference {se:.4f} (n = {p.n} and {f.n}). ")
+    if abs(diff) <= max(2.0 * se, 0.005) and abs(rel) < 1.0:
+        return head + (f"That is within repeat noise and under 1 %: the default {d:g} voxels per dp has "
+                       f"converged to within about {max(abs(diff), 2 * se):.3f} in bulk voidage.")
+    return head + (f"That is more than repeat noise (or more than 1 %): the bulk voidage has NOT converged "
+                   f"at the default {d:g} voxels per dp; the default's values carry a resolution bias of "
+                   f"about {diff:+.3f} relative to {f.voxels_per_dp:g} voxels per dp.")
+
+
+def _pass(t: Target) -> str:
+    return ("<b style='color:#1a7f37'>PASS</b>" if t.passed else "<b style='color:#b42318'>FAIL</b>")
+
+
+def _orientation_rows(result: ValidationResult) -> list[list[str]]:
+    rows = []
+    items = [(b.name, b.orientation) for b in result.beds]
+    items += [(p.name, p.orientation) for p in result.plain if p.shape == "cylinder"]
+    for name, orient in items:
+        for alg in ("digicgp", "digipac"):
+            o = orient.get(alg)
+            if o is None:
+                continue
+            rows.append([name, source_label(alg), str(o.n_near_wall), num(o.fraction_parallel_to_wall),
+                         num(o.mean_cos_wall_near_wall), num(o.mean_cos_z_near_wall),
+                         num(o.fraction_vertical_near_wall), str(o.n_bulk), num(o.mean_cos_z_bulk),
+                         num(o.fraction_vertical_bulk)])
+    return rows
+
+
+def _html(result: ValidationResult) -> str:
+    import html as h
+
+    p = result.parameters
+    t1 = table1_frame(result)
+    rows = []
+    for _, r in t1.iterrows():
+        rows.append([r["bed"], f"{r['dp_mm']:g}", f"{r['dt_over_dp']:.1f}", str(int(r["n_tubes"])),
+                     f"{r['measured']:.3f}", f"{r['paper_digipac']:.3f}", f"{r['paper_digicgp']:.3f}",
+                     pm(r["ours_digipac_mean"], r["ours_digipac_sd"], int(r["ours_digipac_n"]), 4),
+                     pm(r["ours_digicgp_mean"], r["ours_digicgp_sd"], int(r["ours_digicgp_n"]), 4),
+                     f"{r['ours_digicgp_percent_error']:+.2f}", f"{r['ours_digipac_percent_error']:+.2f}",
+                     f"{r['paper_digicgp_percent_error']:.2f}", f"{r['paper_digipac_percent_error']:.2f}"])
+    parts = [
+        "<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
+        "<title>bedscan validation against the seed paper</title>", f"<style>{CSS}</style></head><body>",
+        "<h1>Validation of DigiPac and DigiCGP against the seed paper</h1>",
+        f"<p class='note'>Every bed packed with DigiPac and DigiCGP, {p['repeats']} repeats each (seeds: "
+        f"{h.escape(p['seed_rule'])}); every metric computed by <code>compare</code>. Bulk voidage: "
+        f"{h.escape(p['bulk_voidage'])}. Radial voidage: {p['n_rings']} rings of equal width, accumulated "
+        f"over {slices_text(p['radial_slices'])}. Written by bedscan {h.escape(str(p['version']))}.</p>",
+        "<h2>Calibration</h2>", f"<p class='note'>{h.escape(CALIBRATION)}</p>",
+    ]
+    if result.beds:
+        parts += [
+            "<h2>Mean voidage (Table 1)</h2>",
+            table(["Bed", "dp (mm)", "dt/dp", "tubes", "measured", "paper DigiPac", "paper DigiCGP",
+                    "ours DigiPac", "ours DigiCGP", "ours CGP % error", "ours PAC % error",
+                    "paper CGP % error", "paper PAC % error"], rows, table_id="table1",
+                   caption="Ours: mean &plusmn; sample sd (n repeats). % error = 100 (mean &minus; measured) "
+                           "/ measured, Table 1's definition (the paper's DigiPac % error is computed the "
+                           "same way from its Table 1 values)."),
+            "<h2>Targets</h2>",
+            table(["Bed", "Target", "Result", "Numbers"],
+                   [[t.bed, h.escape(t.name), _pass(t), h.escape(t.detail)] for t in result.targets],
+                   table_id="targets", caption="Pass/fail targets, evaluated on our DigiCGP repeat-mean "
+                                               "bulk voidage and radial profile."),
+        ]
+        ff = features_frame(result)
+        frows = []
+        for _, r in ff.iterrows():
+            lo, hi = r["paper_position_dp_lo"], r["paper_position_dp_hi"]
+            pos = ("&ndash;" if lo is None or not math.isfinite(lo) else
+                   (f"{lo:g}" if lo == hi else f"{lo:g}&ndash;{hi:g}"))
+            ours = ("&ndash;" if r["model"] == "measured" else
+                    f"{num(r['ours_position_dp'], 2)} &plusmn; {num(r['ours_position_sd_dp'], 2)}")
+            oursv = ("&ndash;" if r["model"] == "measured" else
+                     f"{num(r['ours_voidage'])} &plusmn; {num(r['ours_voidage_sd'])}")
+            frows.append([r["bed"], r["feature"].replace("_", " "), source_label(r["model"]), pos,
+                          num(r["paper_voidage"], 2), ours, oursv])
+        parts += ["<h2>Radial features</h2>",
+                  table(["Bed", "Feature", "Model", "paper position (dp)", "paper voidage",
+                          "ours position (dp)", "ours voidage"], frows, table_id="features",
+                         caption="First wall minimum (running minimum from the wall within 2 dp, ended by a "
+                                 "rise of 0.05) and tube peak (maximum within the tubes' band &plusmn; 0.5 dp) "
+                                 "of our repeat-mean profile; &plusmn;: sd over repeats of each repeat's own "
+                                 "feature. Paper values from its section 5 text.")]
+        parts.append("<h2>Radial voidage</h2>")
+        for b in result.beds:
+            parts.append(img(b.radial_png, f"{b.name}: radial voidage against distance from the wall in dp; "
+                              "stars: the paper's quoted points (colour = model; a value quoted without a position "
+                              "is drawn across the tubes' band); our DigiCGP a solid line, "
+                              "our DigiPac dashed, bands \u00b1 1 sd over repeats; grey: the tubes' rings.",
+                              f"plot-radial-{b.name}"))
+    if result.orientation_png is not None:
+        parts += [
+            "<h2>Orientation of the pellet axes</h2>",
+            f"<p class='note'>Pellets whose centre lies in the bulk slices. Near wall: centre within "
+            f"{NEAR_WALL_DP:g} dp of the column wall; bulk: more than {NEAR_WALL_DP:g} dp from the wall and "
+            f"from every tube surface. |cos| of the angle between the pellet axis and the column axis (z), "
+            f"and for near-wall pellets the angle to the local (horizontal, radial) wall normal. An isotropic "
+            f"axis gives a flat histogram (|cos| uniform). 'Parallel to the wall': |cos| to the normal &lt; "
+            f"{PARALLEL_COS:g} (isotropic: 0.5); 'vertical': |cos| to z &gt; cos 30&deg; (isotropic: "
+            f"0.134).</p>",
+            table(["Bed", "Model", "near-wall pellets", "fraction parallel to wall",
+                    "mean |cos| to wall normal", "mean |cos| to z (near wall)", "fraction vertical (near wall)",
+                    "bulk pellets", "mean |cos| to z (bulk)", "fraction vertical (bulk)"],
+                   _orientation_rows(result), table_id="orientation",
+                   caption="Pooled over repeats; isotropic: mean |cos| 0.5."),
+            img(result.orientation_png, "Histograms of |cos| (fraction of pellets per bin); DigiCGP solid, "
+                                         "DigiPac dashed, isotropic dotted.", "plot-orientation"),
+        ]
+    if result.plain:
+        prow = []
+        for pv in result.plain:
+            for cname, cval in pv.correlations.items():
+                cells = [pv.name, h.escape(cname), num(cval)]
+                for alg in ("digicgp", "digipac"):
+                    g = pv.comparison.group(alg)
+                    cells += [pm(g.bulk_mean, g.bulk_sd, g.n, 4), f"{percent_error(g.bulk_mean, cval):+.2f}"]
+                prow.append(cells)
+        parts += ["<h2>Plain tubes against the correlations</h2>",
+                  table(["Bed", "Correlation", "correlation", "ours DigiCGP", "% vs corr.", "ours DigiPac",
+                          "% vs corr."], prow, table_id="plain",
+                         caption="Bulk voidage of plain-tube beds (no inserts) against published "
+                                 "correlations; cylinders use the equal-volume sphere diameter dpv; "
+                                 "% = 100 (ours &minus; correlation) / correlation.")]
+        for pv in result.plain:
+            extra = ""
+            if pv.radial_correlations:
+                g = pv.comparison.group("digicgp")
+                maes = []
+                for k, v in pv.radial_correlations.items():
+                    ok = np.isfinite(g.radial_mean) & np.isfinite(v)
+                    maes.append(f"{h.escape(k)}: MAE {np.mean(np.abs(g.radial_mean[ok] - v[ok])):.3f}")
+                extra = " Our DigiCGP profile against " + "; ".join(maes) + "."
+            parts.append(img(pv.radial_png, f"{pv.name}: radial voidage; our DigiCGP solid, DigiPac dashed"
+                              + (", published sphere correlations thin (de Klerk 2003 with the bulk voidage "
+                         "of Benyahia & O'Neill 2005; Mueller 1992 with its own)"
+                         if pv.radial_correlations else "")
+                              + "." + extra, f"plot-radial-{pv.name}"))
+    if result.resolution:
+        rrows = [[f"{pt.voxels_per_dp:g}", str(pt.n), num(pt.mean, 4), num(pt.sd, 4),
+                  ", ".join(f"{v:.4f}" for v in pt.bulk)] for pt in result.resolution]
+        parts += ["<h2>Resolution convergence</h2>",
+                  table(["voxels per dp", "n", "bulk voidage mean", "sd", "repeats"], rrows,
+                         table_id="resolution", caption=f"DigiCGP, bed {h.escape(result.resolution_bed)}; "
+                                                        f"same seeds at every resolution."),
+                  f"<p class='note'>{h.escape(resolution_sentence(result))}</p>",
+                  img(result.resolution_png, "Bulk voidage against lattice resolution (mean \u00b1 sd); "
+                                              "dashed: the default resolution.", "plot-resolution")]
+    parts += ["<p class='note'>Tables: table1.csv, radial.csv, features.csv; everything with provenance: "
+              "summary.json.</p>", "</body></html>", ""]
+    return "\n".join(parts)
+
+
+def _summary(result: ValidationResult) -> dict[str, Any]:
+    def group(g: GroupSummary) -> dict[str, Any]:
+        return {"n": g.n, "bulk_voidage": [b.bulk.voidage for b in g.beds], "bulk_mean": g.bulk_mean,
+                "bulk_sd": g.bulk_sd, "wall_min": g.wall_min.to_dict(), "wall_min_sd": g.wall_min_sd.to_dict(),
+                "tube_peak": g.tube_peak.to_dict(), "tube_peak_sd": g.tube_peak_sd.to_dict(),
+                "radial_mean": g.radial_mean, "radial_sd": g.radial_sd,
+                "inputs": [{"label": b.label, "seed": b.bed.provenance.get("seed"),
+                            "phase_sha256": b.phase_sha256, "shape": list(b.bed.shape),
+                            "pellets": None if b.bed.particles is None else len(b.bed.particles),
+                            "surface_mm": b.bulk.surface_mm, "bulk_z_range_mm": list(b.bulk.z_range_mm)}
+                           for b in g.beds]}
+
+    beds = {}
+    for b in result.beds:
+        beds[b.name] = {
+            "reference": b.reference, "paper_features": b.paper_features, "spec": b.spec,
+            "wall_distance_dp": b.comparison.wall_distance_dp,
+            "percent_error": {a: b.percent_error(a) for a in ALGORITHMS},
+            "groups": {g.source: group(g) for g in b.comparison.groups},
+            "orientation": {k: v.to_dict() for k, v in b.orientation.items()},
+            "targets": [t.to_dict() for t in b.targets],
+        }
+    plain = {p.name: {"spec": p.spec, "shape": p.shape, "correlations": p.correlations,
+                      "wall_distance_dp": p.comparison.wall_distance_dp,
+                      "radial_correlations": p.radial_correlations,
+                      "groups": {g.source: group(g) for g in p.comparison.groups}} for p in result.plain}
+    return {
+        "format": "bedscan-validate/1", "parameters": result.parameters, "beds": beds, "plain": plain,
+        "resolution": None if not result.resolution else {
+            "bed": result.resolution_bed, "default_voxels_per_dp": result.default_voxels_per_dp,
+            "points": [{"voxels_per_dp": p.voxels_per_dp, "n": p.n, "mean": p.mean, "sd": p.sd,
+                        "bulk_voidage": list(p.bulk)} for p in result.resolution],
+            "conclusion": resolution_sentence(result)},
+        "targets": [t.to_dict() for t in result.targets],
+        "files": ["validation.html", "table1.csv", "radial.csv", "features.csv", "summary.json"],
+    }
+
+
+def write_validation(result: ValidationResult, out_dir: str | os.PathLike) -> dict[str, Path]:
+    """Write ``validation.html`` (self-contained), ``table1.csv``, ``radial.csv``,
+    ``features.csv`` and ``summary.json`` into ``out_dir``, each atomically.
+
+    Returns
+    -------
+    dict of str to Path
+
+    Raises
+    ------
+    ValidationError
+        If ``out_dir`` cannot be created.
+    """
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValidationError(f"{out}: cannot create the output folder ({exc.strerror or exc})") from None
+    files = {"html": out / "validation.html", "table1": out / "table1.csv", "radial": out / "radial.csv",
+             "features": out / "features.csv", "summary": out / "summary.json"}
+    write_csv(files["table1"], table1_frame(result))
+    write_csv(files["radial"], radial_frame(result))
+    write_csv(files["features"], features_frame(result))
+    write_json(files["summary"], _summary(result))
+    write_text(files["html"], _html(result))
+    return files
