@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     from distributed import LocalCluster
 
     from simulate import pack
-    from simulate._ensemble import run_ensemble
+    from simulate import run_ensemble
 
     spec = bench_spec()
     t0 = time.perf_counter()

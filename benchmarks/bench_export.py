@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--trials", type=int, default=3)
     ap.add_argument("--spec", help="pack this spec (e.g. data/beds/TA2.toml) instead")
     args = ap.parse_args(argv)
-    from bedscan._export import export_stl, voxel_surface, write_poses, write_stl
+    from bedscan import export_stl, voxel_surface, write_poses, write_stl
 
     if args.spec:
         from simulate import load_spec, pack

@@ -14,7 +14,7 @@ import pytest
 
 from bedscan.cli import main
 from compare import read_bed, write_bed
-from simulate import CheckpointError, pack, spec_from_dict
+from simulate import CheckpointError, pack, repeat_seeds, spec_from_dict
 
 SPEC = {"name": "ckpt", "column": {"diameter_mm": 30.0, "fill_height_mm": 16.0},
         "particle": {"shape": "cylinder", "diameter_mm": 4.0},
@@ -107,6 +107,9 @@ def test_cli_simulate_repeats_and_bad_input(tmp_path, capsys):
     beds = [read_bed(tmp_path / f"bed_r{i}.tif") for i in range(2)]
     assert beds[0].provenance["spec"]["pour"]["batch_size"] == 12
     assert beds[0].provenance["seed"] != beds[1].provenance["seed"]
+    assert [b.provenance["seed"] for b in beds] == repeat_seeds(4, 2)
+    assert [b.provenance["ensemble"]["repeat"] for b in beds] == [0, 1]
+    assert beds[1].provenance["ensemble"]["base_seed"] == 4
     assert beds[0].source == "digipac" and beds[0].labels is not None
     assert main(["simulate", str(spec), "--out", str(out), "--set", "lattice.voxels_per_dp=3"]) == 2
     err = capsys.readouterr().err.strip().splitlines()

@@ -7,10 +7,9 @@ import pandas as pd
 import pytest
 
 from bedscan.cli import main
-from compare import bulk_voidage, radial_voidage, read_bed
-from simulate import spec_from_dict
-from simulate._ensemble import (EnsembleError, repeat_seeds, run_ensemble, sweep_points,
-                                write_ensemble)
+from compare import bulk_voidage, radial_voidage, read_bed, wall_minimum
+from simulate import (EnsembleError, executor, pack, pack_repeat, repeat_seeds, run_ensemble, spec_from_dict,
+                      sweep_points, write_ensemble)
 
 TINY = {"name": "tiny", "column": {"diameter_mm": 20, "fill_height_mm": 8},
         "particle": {"shape": "sphere", "diameter_mm": 4}, "lattice": {"voxels_per_dp": 8},
@@ -62,6 +61,34 @@ def test_repeats_differ_and_summary_is_mean_sd_n(serial):
     np.testing.assert_allclose(serial.radial["voidage_sd"], rad.std(axis=0, ddof=1), atol=1e-15)
     assert beds[2].provenance["seed"] == repeat_seeds(5, 3)[2]
     assert beds[2].provenance["ensemble"]["repeat"] == 2
+
+
+def test_wall_minimum_columns_are_compare_wall_minimum_of_each_repeat(serial):
+    beds = [r.bed for r in serial.repeats]
+    feats = [wall_minimum(radial_voidage(b, 50).wall_distance_dp, radial_voidage(b, 50).voidage) for b in beds]
+    assert all(f.found for f in feats)
+    row = serial.summary.iloc[0]
+    v = np.array([f.voidage for f in feats])
+    assert row["wall_min_voidage_mean"] == pytest.approx(v.mean(), abs=1e-15)
+    assert row["wall_min_voidage_sd"] == pytest.approx(v.std(ddof=1), abs=1e-15)
+    assert row["wall_min_distance_dp_mean"] == pytest.approx(np.mean([f.wall_distance_dp for f in feats]))
+
+
+def test_pack_repeat_is_pack_with_the_repeat_seed_and_says_so(spec, serial):
+    bed = pack_repeat(spec, base_seed=5, repeat=1)
+    plain = pack(spec, rng=repeat_seeds(5, 2)[1])
+    assert np.array_equal(bed.phase, plain.phase) and np.array_equal(bed.phase, serial.repeats[1].bed.phase)
+    assert bed.provenance["ensemble"] == {"repeat": 1, "base_seed": 5,
+                                          "seed_rule": "SeedSequence(base_seed, spawn_key=(repeat,))"}
+    assert {k: v for k, v in bed.provenance.items() if k != "ensemble"} == plain.provenance
+    with pytest.raises(EnsembleError, match="repeat"):
+        pack_repeat(spec, base_seed=5, repeat=-1)
+
+
+def test_executor_unordered_map_returns_every_result():
+    with executor(2) as ex:
+        assert sorted(ex.map(abs, [-3, 1, -2], ordered=False)) == [1, 2, 3]
+        assert list(ex.map(abs, [-3, 1, -2])) == [3, 1, 2]
 
 
 def test_local_processes_give_the_same_beds(spec, serial):
