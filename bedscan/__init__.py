@@ -11,10 +11,12 @@ from ._export import (ExportError, PelletSurfaces, container_surfaces, export_st
                       pellet_surfaces, read_poses, voxel_surface, write_poses, write_stl)
 from ._load import ScanError, Sections, load_sections
 from ._render import RenderTruth, render
-from ._scan import scan
+from ._scan import preview, scan
+from ._styles import RANDOM_RANGES, STYLES, Style, get_style, random_style, style_names
 from ._synthetic import cylinder_bed, procedural_bed
 
-__all__ = ["__version__", "scan", "render", "ScanError", "Sections", "load_sections",
+__all__ = ["__version__", "scan", "preview", "render", "Style", "STYLES", "RANDOM_RANGES",
+           "get_style", "random_style", "style_names", "ScanError", "Sections", "load_sections",
            "RenderTruth", "procedural_bed", "cylinder_bed",
            "export_stl", "pellet_surfaces", "container_surfaces", "voxel_surface",
            "write_stl", "write_poses", "read_poses", "PelletSurfaces", "ExportError"]

@@ -8,9 +8,17 @@ Files written into the QA folder (each atomically):
 - ``slices.csv``: per slice the file, threshold, phase levels, voidage
   (:func:`compare.slice_voidage`) at the threshold and at ``-+ delta``, the
   wall fit (centre, radius, residual, support), rotation and flags;
-- ``qa.json``: pixel size, wall and tube consensus, bulk voidage at the
-  threshold and at ``threshold -+ delta`` (:func:`compare.bulk_voidage`)
-  and the delta's definition.
+- ``qa.json``: pixel size, wall and tube consensus, the stack's confidence
+  (``ok`` or ``low`` with its reasons: wall fit residual and support, the
+  tubes' still-disc scores and edge coverage, the phase separation, the
+  pellets' side), bulk voidage at the threshold and at ``threshold -+
+  delta`` (:func:`compare.bulk_voidage`) and the delta's definition;
+- ``geometry.json``: the fitted geometry (each section's wall circle and
+  tube centres in its own pixels, the consensus in the registered frame in
+  pixels and mm); correct it by hand and pass it back with ``--geometry``.
+
+:func:`write_preview` draws the detected wall and tubes on a few raw
+sections (``preview_NNN.png``) with ``preview.json``.
 """
 
 from __future__ import annotations
@@ -40,6 +48,12 @@ def _overlay(grey: np.ndarray, solid: np.ndarray, centre_px: tuple[float, float]
     s = solid.astype(np.uint8)
     edge = s - cv2.erode(s, np.ones((3, 3), np.uint8))
     img[edge > 0] = _SOLID
+    return _circles(img, centre_px, radius_px, tubes_px)
+
+
+def _circles(img: np.ndarray, centre_px: tuple[float, float], radius_px: float,
+             tubes_px: list[tuple[float, float, float]]) -> np.ndarray:
+    """Draw the wall and the tubes on a BGR image (in place) and return it."""
     shift = 4  # sub-pixel drawing: coordinates in 1/16 px
 
     def circle(cy: float, cx: float, r: float, colour: tuple[int, int, int]) -> None:
@@ -71,7 +85,7 @@ def _write_png(path: Path, image: np.ndarray) -> None:
 
 
 def write_qa(qa_dir: Path, bed: Bed, greys: list[np.ndarray], records: list[dict[str, Any]],
-             sensitivity: dict[str, Any], *,
+             sensitivity: dict[str, Any], *, geometry: dict[str, Any] | None = None,
              progress: Callable[[str, int, int], None] | None = None) -> Path:
     """Write the QA folder of a scan (see the module docstring).
 
@@ -87,6 +101,8 @@ def write_qa(qa_dir: Path, bed: Bed, greys: list[np.ndarray], records: list[dict
         Per-slice records of the scan (``provenance["slices"]``).
     sensitivity : dict
         Bulk voidage at the threshold and at ``-+ delta``.
+    geometry : dict, optional
+        The geometry record, written as ``geometry.json``.
 
     Returns
     -------
@@ -137,17 +153,64 @@ def write_qa(qa_dir: Path, bed: Bed, greys: list[np.ndarray], records: list[dict
         "wall": prov.get("wall"),
         "tubes": prov.get("tubes"),
         "threshold_mode": prov.get("threshold_mode"),
+        "confidence": prov.get("confidence"),
+        "solid": prov.get("solid"), "colour_weights": prov.get("colour_weights"),
+        "tube_count": prov.get("tube_count"),
         "threshold_sensitivity": {k: v for k, v in sensitivity.items() if not k.startswith("slice_")},
         "delta_definition": "delta = qa_delta * (level_solid - level_void) of each slice, on the "
                             "illumination-corrected grey image",
         "flagged_slices": [{"slice": k + 1, "file": r["file"], "flags": r["flags"]}
                            for k, r in enumerate(records) if r["flags"]],
-        "files": ["montage.png", "slices.csv"] + [f"slice_{k + 1:03d}.png" for k in range(n)],
+        "files": ["montage.png", "slices.csv", "geometry.json"] +
+                 [f"slice_{k + 1:03d}.png" for k in range(n)],
     }
-    with atomic_path(qa_dir / "qa.json", suffix=".json") as tmp:
-        tmp.write_text(json.dumps(summary, indent=1, sort_keys=True, allow_nan=False,
-                                  default=_nan_free))
+    if geometry is not None:
+        _write_json(qa_dir / "geometry.json", geometry)
+    _write_json(qa_dir / "qa.json", summary)
     return qa_dir
+
+
+def _write_json(path: Path, data: dict[str, Any]) -> None:
+    with atomic_path(path, suffix=".json") as tmp:
+        tmp.write_text(json.dumps(_finite(data), indent=1, sort_keys=True, allow_nan=False,
+                                  default=_nan_free))
+
+
+def _finite(value: Any) -> Any:
+    """NaN and infinities as None, all the way down."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(float(value)) else None
+    return value
+
+
+def write_preview(out_dir: Path, secs: Any, wall: Any, tubes: Any, show: np.ndarray,
+                  record: dict[str, Any]) -> Path:
+    """Overlays of the fitted wall (green) and tubes (blue) on raw sections, and ``preview.json``."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = []
+    for k in show:
+        img = secs.images[k]
+        g = img if img.ndim == 2 else img[:, :, ::-1]
+        g8 = np.clip(g * 255, 0, 255).astype(np.uint8)
+        bgr = cv2.cvtColor(g8, cv2.COLOR_GRAY2BGR) if g8.ndim == 2 else np.ascontiguousarray(g8)
+        cy, cx = wall.centres[k]
+        a = float(tubes.rotations[k])
+        c, s = math.cos(a), math.sin(a)
+        tl = []
+        for ty, tx in tubes.ref:
+            vy, vx = ty - wall.ref[0], tx - wall.ref[1]
+            tl.append((cy + c * vy + s * vx, cx + c * vx - s * vy, tubes.radius_px))
+        ov = _circles(bgr, (cy, cx), wall.radius_px, tl)
+        name = f"preview_{int(secs.numbers[k]):03d}.png"
+        _write_png(out_dir / name, ov)
+        files.append(name)
+    _write_json(out_dir / "preview.json", {**record, "files": files})
+    return out_dir
 
 
 def _nan_free(value: Any) -> Any:

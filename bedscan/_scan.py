@@ -1,15 +1,21 @@
 """Serial-section images to a measured :class:`compare.Bed`.
 
-The pipeline (one call, :func:`scan`): load the stack; fit the column's
-inner wall on every slice (coarse gradient Hough, then a sub-pixel
-least-squares circle on radial edge profiles); calibrate the pixel size
-from the median wall radius and the known column diameter; find the tubes
-on the wall-aligned, slice-averaged gradient image and refine them per
-slice; flag slices whose fits disagree with the consensus (median + MAD);
-register every slice on its wall centre (sub-pixel shift) and, when tubes
-are present, on the tubes' angle (rotation); segment each slice inside the
-packing space (:mod:`bedscan._segment`); assemble phases 0/1/2/3 with
-provenance; write the QA folder when asked.
+The pipeline (one call, :func:`scan`), one function per stage:
+
+1. **wall** (:func:`bedscan._scan_geometry.fit_wall`): the column's inner
+   wall on every slice, found as the boundary of the packing (the packing
+   changes from section to section, the container does not), refined to a
+   sub-pixel circle on radial colour profiles; the pixel size is calibrated
+   from the median radius and the known column diameter;
+2. **tubes** (:func:`bedscan._scan_geometry.fit_tubes`): still discs of the
+   known diameter on the wall-registered stack, followed on every slice for
+   its rotation; a given geometry record replaces stages 1 and 2;
+3. **segmentation** (:func:`_segment_stack`): one colour projection chosen
+   for the stack, the pellets' side (bright or dark) decided once, each
+   registered slice segmented inside the packing space (:mod:`bedscan._segment`);
+4. **provenance** (:func:`_assemble`): phases 0/1/2/3, the geometry, the
+   thresholds, the QA flags and the stack's confidence, written into the QA
+   folder when asked (with the geometry record, ``geometry.json``).
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Literal, Sequence
 
@@ -25,42 +32,27 @@ import numpy as np
 
 from compare import Bed, BedError, __version__, bulk_voidage, slice_voidage
 
-from ._geometry import (CircleFit, coarse_wall, find_tubes, gradient_magnitude, noise_sigma,
-                        refine_circle, ring_coverage)
 from ._load import ScanError, Sections, load_sections
-from ._qa import write_qa
-from ._segment import colour_weights, packing_masks, phase_plane, segment_slice
+from ._qa import write_preview, write_qa
+from ._scan_geometry import (TubeFit, WallFit, fit_tubes, fit_wall, geometry_record,
+                             read_geometry)
+from ._segment import (colour_weights, fisher_ratio, packing_masks, phase_plane, segment_slice,
+                       solid_side)
 
-__all__ = ["scan", "TUBE_COVERAGE_MIN", "TUBE_COVERAGE_REL"]
+__all__ = ["scan", "preview", "scan_confidence"]
 
 log = logging.getLogger(__name__)
 
 ProgressFn = Callable[[str, int, int], None]
-
-TUBE_COVERAGE_MIN = 0.4
-"""Smallest share of a ring (averaged over the slices) with a tube-signed edge for a tube."""
-
-TUBE_COVERAGE_REL = 0.6
-"""A tube's coverage is also at least this share of the best ring's."""
-
-_MAD = 1.4826
+Sectionish = str | os.PathLike | Sequence[str | os.PathLike] | np.ndarray | Sections
 
 
-def _robust(values: np.ndarray) -> tuple[float, float]:
-    med = float(np.median(values))
-    return med, _MAD * float(np.median(np.abs(values - med)))
-
-
-def _wrap(a: np.ndarray | float) -> np.ndarray:
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
-
-
-def scan(sections: str | os.PathLike | Sequence[str | os.PathLike] | np.ndarray | Sections, *,
-         particle_mm: float, column_mm: float = 80.0, slice_mm: float = 1.0, n_tubes: int = 0,
-         tube_mm: float = 8.0, threshold: float | None = None,
-         solid: Literal["bright", "dark"] = "bright", qa_dir: str | os.PathLike | None = None,
+def scan(sections: Sectionish, *, particle_mm: float, column_mm: float = 80.0,
+         slice_mm: float = 1.0, n_tubes: int | Literal["auto"] = 0, tube_mm: float = 8.0,
+         threshold: float | None = None, solid: Literal["auto", "bright", "dark"] = "auto",
+         geometry: str | os.PathLike | None = None, qa_dir: str | os.PathLike | None = None,
          qa_delta: float = 0.05, denoise_px: float = 0.7, illumination_degree: int = 3,
-         min_feature_mm: float = 0.5, register_rotation: bool = True,
+         min_feature_mm: float = 0.5, bubble_mm: float = 1.2, register_rotation: bool = True,
          progress: ProgressFn | None = None) -> Bed:
     """Reconstruct a bed from photographs of its serial cross-sections.
 
@@ -76,17 +68,24 @@ def scan(sections: str | os.PathLike | Sequence[str | os.PathLike] | np.ndarray 
         Known inner diameter of the column; calibrates the pixel size.
     slice_mm : float, optional
         Distance between consecutive sections.
-    n_tubes : int, optional
-        Number of internal tubes expected (0, 1, 3, ...).
+    n_tubes : int or "auto", optional
+        Number of internal tubes expected (0, 1, 3, ...), or ``"auto"`` to
+        count the still discs of ``tube_mm`` (the count is in the provenance).
     tube_mm : float, optional
         Known outer diameter of the tubes.
     threshold : float, optional
         Manual threshold on the illumination-corrected grey image (0..1
         units of the input); default: automatic per slice.
-    solid : {"bright", "dark"}, optional
-        Whether the pellets are the bright phase (lead under resin) or dark.
+    solid : {"auto", "bright", "dark"}, optional
+        Whether the pellets are the bright or the dark phase; ``auto``
+        decides from the stack (the phase that gains share going inwards
+        from the wall) and records the decision and its margin.
+    geometry : path-like, optional
+        A geometry record (``geometry.json`` of a QA folder, possibly
+        corrected by hand): its wall circles, rotations and tubes are used
+        instead of fitting them.
     qa_dir : path-like, optional
-        Folder for QA output (overlays, montage, CSV, summary JSON).
+        Folder for QA output (overlays, montage, CSV, summary and geometry JSON).
     qa_delta : float, optional
         Threshold sensitivity step as a share of each slice's phase contrast;
         the bulk voidage is also reported at ``threshold -+ delta``.
@@ -97,6 +96,10 @@ def scan(sections: str | os.PathLike | Sequence[str | os.PathLike] | np.ndarray 
     min_feature_mm : float, optional
         Solid specks and void holes smaller than a disc of this diameter are
         removed.
+    bubble_mm : float, optional
+        Round components of the pellets' side up to a disc of this diameter
+        lying wholly in void are air bubbles in the resin and count as void
+        (0 = keep them).
     register_rotation : bool, optional
         Also undo per-slice rotations, measured from the tube positions.
     progress : callable, optional
@@ -108,14 +111,16 @@ def scan(sections: str | os.PathLike | Sequence[str | os.PathLike] | np.ndarray 
         ``source="measured"``; spacing ``(slice_mm, px, px)``; axis at the
         registered wall centre; radius ``column_mm / 2``; tubes in
         ``inserts_mm``; provenance with thresholds, circle fits, per-slice
-        flags, input SHA-256s, version and parameters.
+        flags, the stack's confidence, colour weights, the solid decision,
+        input SHA-256s, version and parameters.
 
     Raises
     ------
     ScanError
         For unreadable or inconsistent images (see :func:`load_sections`),
-        a slice without a visible wall, or a tube count that does not match
-        ``n_tubes``; the message names the file and slice.
+        a slice without a visible wall, a tube count that does not match
+        ``n_tubes``, or a geometry record that does not fit the stack; the
+        message names the file and slice.
 
     References
     ----------
@@ -127,295 +132,314 @@ def scan(sections: str | os.PathLike | Sequence[str | os.PathLike] | np.ndarray 
     --------
     >>> import tempfile
     >>> from bedscan import procedural_bed, render
-    >>> truth = procedural_bed(height_mm=3, pixel_mm=0.5, rng=0)
+    >>> truth = procedural_bed(height_mm=4, pixel_mm=0.5, rng=0)
     >>> folder = tempfile.mkdtemp()
     >>> _ = render(truth, folder, rng=1, image_px=256)
     >>> bed = scan(folder, particle_mm=8.6, n_tubes=3)
-    >>> bed.shape, bed.source
-    ((3, 256, 256), 'measured')
+    >>> bed.shape, bed.source, bed.provenance["solid"]["pellets"]
+    ((4, 256, 256), 'measured', 'bright')
     """
+    _check(particle_mm, column_mm, slice_mm, n_tubes, tube_mm, solid, threshold, qa_delta)
+    where = str(sections) if isinstance(sections, (str, os.PathLike)) else "sections"
+    secs = sections if isinstance(sections, Sections) else load_sections(sections)
+    label = lambda k: f"{secs.names[k]} (slice {secs.numbers[k]})"  # noqa: E731
+    if geometry is None:
+        wall = fit_wall(secs, progress=progress, label=label)
+        tube_r = tube_mm / 2.0 / (column_mm / (2.0 * wall.radius_px))
+        tubes = fit_tubes(secs, wall, n_tubes=None if n_tubes == "auto" else int(n_tubes),
+                          tube_r=tube_r, tube_mm=tube_mm, where=where,
+                          register_rotation=register_rotation, progress=progress)
+    else:
+        wall, tubes = read_geometry(geometry, secs, column_mm=column_mm, tube_mm=tube_mm)
+    pixel_mm = column_mm / (2.0 * wall.radius_px)
+    seg = _segment_stack(secs, wall, tubes, pixel_mm=pixel_mm, particle_mm=particle_mm,
+                         solid=solid, threshold=threshold, qa_delta=qa_delta, denoise_px=denoise_px,
+                         illumination_degree=illumination_degree, min_feature_mm=min_feature_mm,
+                         bubble_mm=bubble_mm, where=where, label=label, keep_images=qa_dir is not None,
+                         progress=progress)
+    params = dict(column_mm=float(column_mm), slice_mm=float(slice_mm), particle_mm=float(particle_mm),
+                  n_tubes=n_tubes if n_tubes == "auto" else int(n_tubes), tube_mm=float(tube_mm),
+                  threshold=None if threshold is None else float(threshold), solid=solid,
+                  geometry=None if geometry is None else str(geometry), qa_delta=float(qa_delta),
+                  denoise_px=float(denoise_px), illumination_degree=int(illumination_degree),
+                  min_feature_mm=float(min_feature_mm), bubble_mm=float(bubble_mm),
+                  register_rotation=bool(register_rotation))
+    bed, per_slice = _assemble(secs, wall, tubes, seg, pixel_mm, params)
+    if qa_dir is not None:
+        write_qa(Path(qa_dir), bed, seg.qa_images, bed.provenance["slices"],
+                 {**bed.provenance["threshold_sensitivity"], **per_slice},
+                 geometry=geometry_record(secs, wall, tubes, pixel_mm=pixel_mm, column_mm=column_mm,
+                                          tube_mm=tube_mm), progress=progress)
+    return bed
+
+
+def _check(particle_mm: float, column_mm: float, slice_mm: float, n_tubes: Any, tube_mm: float,
+           solid: str, threshold: float | None, qa_delta: float) -> None:
+    """Refuse bad parameters with one line naming the parameter."""
     for name, value in (("particle_mm", particle_mm), ("column_mm", column_mm),
                         ("slice_mm", slice_mm), ("tube_mm", tube_mm)):
         if not isinstance(value, (int, float, np.integer, np.floating)) or not np.isfinite(value) or value <= 0:
             raise ScanError(f"{name} must be a positive number, got {value!r}")
-    if int(n_tubes) != n_tubes or n_tubes < 0:
-        raise ScanError(f"n_tubes must be a whole number >= 0, got {n_tubes!r}")
-    if solid not in ("bright", "dark"):
-        raise ScanError(f"solid must be 'bright' or 'dark', got {solid!r}")
+    if n_tubes != "auto" and (not isinstance(n_tubes, (int, float, np.integer, np.floating))
+                              or int(n_tubes) != n_tubes or n_tubes < 0):
+        raise ScanError(f"n_tubes must be a whole number >= 0 or 'auto', got {n_tubes!r}")
+    if solid not in ("auto", "bright", "dark"):
+        raise ScanError(f"solid must be 'auto', 'bright' or 'dark', got {solid!r}")
     if threshold is not None and not np.isfinite(threshold):
         raise ScanError(f"threshold must be a finite number, got {threshold!r}")
     if not 0 <= qa_delta < 0.5:
         raise ScanError(f"qa_delta must be in [0, 0.5), got {qa_delta!r}")
-    n_tubes = int(n_tubes)
-    where = str(sections) if isinstance(sections, (str, os.PathLike)) else "sections"
-    secs = sections if isinstance(sections, Sections) else load_sections(sections)
-    n = len(secs)
+
+
+@dataclass
+class _Segmented:
+    phase: np.ndarray
+    minus: np.ndarray
+    plus: np.ndarray
+    records: list[dict[str, Any]]
+    qa_images: list[np.ndarray]
+    weights: np.ndarray
+    separation: float
+    bright: bool
+    margin: float
+    decided: str
+    bubbles: int
+
+
+def _registration(wall: WallFit, tubes: TubeFit, k: int) -> np.ndarray:
+    """Affine map (for WARP_INVERSE_MAP) from the registered frame into slice ``k``."""
+    c_ref = wall.ref
+    a = float(tubes.rotations[k])
+    c, s = math.cos(a), math.sin(a)
+    cy, cx = wall.centres[k]
+    return np.float64([[c, -s, cx - c * c_ref[1] + s * c_ref[0]],
+                       [s, c, cy - s * c_ref[1] - c * c_ref[0]]])
+
+
+def _phase_samples(secs: Sections, wall: WallFit, tubes: TubeFit, pixel_mm: float,
+                   particle_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    """Colour samples of the packing space on up to 8 slices, and which lie next to the wall."""
     shape = secs.shape
-    h, w = shape
-    geo = [img if img.ndim == 2 else img.mean(axis=2, dtype=np.float32) for img in secs.images]
+    r = wall.radius_px
+    rng = np.random.default_rng(0)
+    near_in = max(1.2 / pixel_mm, 6.0)
+    vals, near = [], []
+    jj = np.arange(shape[0], dtype=np.float64)[:, None]
+    ii = np.arange(shape[1], dtype=np.float64)[None, :]
+    for k in np.unique(np.linspace(0, len(secs) - 1, min(len(secs), 8)).round().astype(int)):
+        cy, cx = wall.centres[k]
+        tl = [(ty - wall.ref[0] + cy, tx - wall.ref[1] + cx, tubes.radius_px) for ty, tx in tubes.ref]
+        sm, _ = packing_masks(shape, (cy, cx), r, tl, margin_px=2.5)
+        d = r - np.hypot(jj - cy, ii - cx)
+        is_near = (d <= near_in) & sm
+        bulk = (d >= max(particle_mm / pixel_mm, 0.2 * r)) & sm
+        img = secs.images[k].reshape(shape[0], shape[1], -1)
+        for mask, flag in ((is_near, True), (bulk, False)):
+            px = img[mask]
+            if px.shape[0] == 0:
+                continue
+            take = rng.choice(px.shape[0], size=min(px.shape[0], 2500), replace=False)
+            vals.append(px[take])
+            near.append(np.full(take.size, flag))
+    if not vals:
+        return np.zeros((0, secs.channels)), np.zeros(0, bool)
+    return np.concatenate(vals), np.concatenate(near)
 
-    def label(k: int) -> str:
-        return f"{secs.names[k]} (slice {secs.numbers[k]})"
 
-    # 1. the wall on every slice
-    fits: list[CircleFit] = []
-    smooth_px: list[float] = []
-    for k in range(n):
-        coarse = coarse_wall(geo[k])
-        if coarse is None:
-            raise ScanError(f"{label(k)}: no column wall found (no circular edge in the image)")
-        # sigma 1 px; more only for very noisy images (estimated noise above 0.05), where
-        # it trades some centre precision for finding the wall at all
-        sigma_n = noise_sigma(geo[k])
-        smooth = 1.0 if sigma_n <= 0.05 else float(min(sigma_n / 0.03, 2.5))
-        fit = refine_circle(geo[k], *coarse, half_width_px=max(6.0, 0.05 * coarse[2]),
-                            pick="outermost", smooth_px=smooth)
-        smooth_px.append(smooth)
-        if fit is None or fit.support < 0.6 or fit.rms_px > 1.5:
-            detail = ("the circle leaves the image" if fit is None else
-                      f"only {100 * fit.support:.0f}% of the circle has an edge, rms {fit.rms_px:.2f} px")
-            raise ScanError(f"{label(k)}: no column wall found ({detail})")
-        fits.append(fit)
-        if progress is not None:
-            progress("wall", k + 1, n)
-    radii = np.array([f.r for f in fits])
-    centres = np.array([[f.cy, f.cx] for f in fits])
-    r_med, r_mad = _robust(radii)
-    flags: list[list[str]] = [[] for _ in range(n)]
-    r_tol = max(4.0 * r_mad, 0.5 + 0.002 * r_med)
-    free_fits = list(fits)
-    for k in range(n):
-        if abs(radii[k] - r_med) > r_tol:
-            flags[k].append("wall-radius")
-        # the bore is one cylinder: with its radius known, the centre is fitted again alone
-        refit = refine_circle(geo[k], fits[k].cy, fits[k].cx, r_med, half_width_px=4.0,
-                              radius=r_med, pick="outermost", level=fits[k].level,
-                              polarity=fits[k].polarity, smooth_px=smooth_px[k])
-        if refit is not None and refit.support >= 0.5:
-            fits[k] = refit
-            centres[k] = (refit.cy, refit.cx)
-        else:
-            flags[k].append("wall-refit")
-    rms = np.array([f.rms_px for f in fits])
-    rms_med, rms_mad = _robust(rms)
-    c_med = np.median(centres, axis=0)
-    dev = np.hypot(*(centres - c_med).T)
-    d_med, d_mad = _robust(dev)
-    for k in range(n):
-        if rms[k] > max(3.0 * rms_med, rms_med + 5 * rms_mad):
-            flags[k].append("wall-residual")
-        if fits[k].support < 0.8:
-            flags[k].append("wall-partial")
-        if dev[k] > max(d_med + 5.0 * d_mad, 3.0 + d_med):
-            flags[k].append("wall-centre")
-    pixel_mm = column_mm / (2.0 * r_med)
-    tube_r = tube_mm / 2.0 / pixel_mm
-    c_ref = (float(c_med[0]), float(c_med[1]))
-
-    # 2. tubes: ring template on the wall-aligned mean gradient, then per slice
-    tubes_ref: list[tuple[float, float]] = []
-    tube_scores: list[float] = []
-    rotations = np.zeros(n)
-    tube_px = np.full((n, n_tubes, 2), np.nan)
-    if 2 * tube_r < 0.9 * r_med:
-        scale = 2 if tube_r >= 20 else 1  # keep the tube at least 10 px in radius
-        acc = np.zeros((h // scale, w // scale), np.float64)
-        for k in range(n):
-            small = geo[k] if scale == 1 else cv2.resize(geo[k], (w // scale, h // scale),
-                                                         interpolation=cv2.INTER_AREA)
-            shift = (c_ref[1] - centres[k, 1]) / scale, (c_ref[0] - centres[k, 0]) / scale
-            m = np.float32([[1, 0, shift[0]], [0, 1, shift[1]]])
-            grad = gradient_magnitude(small, 1.0)
-            acc += cv2.warpAffine(grad, m, (grad.shape[1], grad.shape[0]), flags=cv2.INTER_LINEAR,
-                                  borderMode=cv2.BORDER_REPLICATE)
-        cands, _noise = find_tubes(acc / n, c_ref, r_med, tube_r, n_tubes + 6, scale=scale)
-        # the same light smoothing as the wall fits had, so edge strengths compare
-        geo_s = [cv2.GaussianBlur(g, (0, 0), 1.0) for g in geo]
-        # score the candidates on up to 12 slices spread over the stack; then fit the
-        # accepted tubes on every slice
-        probe = np.unique(np.linspace(0, n - 1, min(n, 12)).round().astype(int))
-        scored = []
-        for cd in cands:
-            cov, _ = _tube_coverage(geo_s, fits, centres, c_ref, cd.cy, cd.cx, tube_r, r_med, probe)
-            scored.append((cov, cd, None))
-        scored.sort(key=lambda t: -t[0])
-        least = max(TUBE_COVERAGE_MIN, TUBE_COVERAGE_REL * (scored[0][0] if scored else 0.0))
-        strong = [(cov, cd, pos) for cov, cd, pos in scored if cov >= least]
-        listing = ", ".join(f"{100 * cov:.0f}%" for cov, _, _ in scored[:n_tubes + 1])
-        if len(strong) < n_tubes:
-            raise ScanError(
-                f"{where}: expected {n_tubes} tube(s) of {tube_mm:g} mm, found {len(strong)} "
-                f"(edge coverage of the best rings {listing}; a tube has >= "
-                f"{100 * least:.0f}%); check --tubes / --tube-mm")
-        if len(strong) > n_tubes:
-            raise ScanError(
-                f"{where}: expected {n_tubes} tube(s) of {tube_mm:g} mm, found {len(strong)} "
-                f"tube-like rings (edge coverage "
-                f"{', '.join(f'{100 * cov:.0f}%' for cov, _, _ in strong)}); check --tubes")
-        tubes_ref = [(cd.cy, cd.cx) for _, cd, _ in strong]
-        for i, (_, cd, _) in enumerate(strong):
-            cov, tube_px[:, i] = _tube_coverage(geo_s, fits, centres, c_ref, cd.cy, cd.cx, tube_r,
-                                                r_med, np.arange(n))
-            tube_scores.append(cov)
-    if n_tubes:
-        ref_ang = np.array([math.atan2(ty - c_ref[0], tx - c_ref[1]) for ty, tx in tubes_ref])
-        for k in range(n):
-            for i in range(n_tubes):
-                if not np.isfinite(tube_px[k, i, 0]):
-                    flags[k].append(f"tube{i + 1}-fit")
-            if register_rotation:
-                ok = np.isfinite(tube_px[k, :, 0])
-                if ok.any():
-                    ang = np.arctan2(tube_px[k, ok, 0] - centres[k, 0], tube_px[k, ok, 1] - centres[k, 1])
-                    d = _wrap(ang - ref_ang[ok])
-                    rotations[k] = float(math.atan2(np.sin(d).mean(), np.cos(d).mean()))
-        if register_rotation:
-            rotations = _wrap(rotations - np.median(rotations))
-            for k in range(n):
-                if abs(rotations[k]) > math.radians(10):
-                    flags[k].append("rotation")
-        # consensus tube centres in the registered frame
-        cons = []
-        for i in range(n_tubes):
-            pts = []
-            for k in range(n):
-                if not np.isfinite(tube_px[k, i, 0]):
-                    continue
-                vy, vx = tube_px[k, i, 0] - centres[k, 0], tube_px[k, i, 1] - centres[k, 1]
-                c, s = math.cos(-rotations[k]), math.sin(-rotations[k])
-                pts.append((c_ref[0] + s * vx + c * vy, c_ref[1] + c * vx - s * vy))
-            cons.append(tuple(np.median(np.array(pts), axis=0)) if pts else tubes_ref[i])
-        tubes_ref = [(float(a), float(b)) for a, b in cons]
-        if progress is not None:
-            progress("tubes", n, n)
-    tubes_full = [(ty, tx, tube_r) for ty, tx in tubes_ref]
-
-    # 3. colour projection and segmentation in the registered frame
-    pack, tube_mask = packing_masks(shape, c_ref, r_med, tubes_full)
-    stats_mask, _ = packing_masks(shape, c_ref, r_med, tubes_full, margin_px=3.0)
+def _segment_stack(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: float,
+                   particle_mm: float, solid: str, threshold: float | None, qa_delta: float,
+                   denoise_px: float, illumination_degree: int, min_feature_mm: float,
+                   bubble_mm: float, where: str, label: Callable[[int], str], keep_images: bool,
+                   progress: ProgressFn | None) -> _Segmented:
+    """Colour projection, the pellets' side, and every registered slice segmented."""
+    n = len(secs)
+    h, w = secs.shape
+    tubes_full = [(ty, tx, tubes.radius_px) for ty, tx in tubes.ref]
+    pack, tube_mask = packing_masks((h, w), wall.ref, wall.radius_px, tubes_full)
+    stats_mask, _ = packing_masks((h, w), wall.ref, wall.radius_px, tubes_full, margin_px=3.0)
     if not stats_mask.any():
         raise ScanError(f"{where}: no packing space left inside the wall and tubes")
+    samples, near = _phase_samples(secs, wall, tubes, pixel_mm, particle_mm)
+    if samples.shape[0] < 50:
+        raise ScanError(f"{where}: too little packing space inside the wall to measure the phases")
     if secs.channels == 3:
-        samples = []
-        pick = np.linspace(0, n - 1, min(n, 8)).round().astype(int)
-        rng = np.random.default_rng(0)
-        for k in pick:
-            sm, _ = packing_masks(shape, (centres[k, 0], centres[k, 1]), r_med,
-                                  [(ty - c_ref[0] + centres[k, 0], tx - c_ref[1] + centres[k, 1], tube_r)
-                                   for ty, tx in tubes_ref], margin_px=3.0)
-            px = secs.images[k][sm]
-            take = rng.choice(px.shape[0], size=min(px.shape[0], 4000), replace=False)
-            samples.append(px[take])
-        weights = colour_weights(np.concatenate(samples))
+        weights, separation = colour_weights(samples)
+        grey_s = samples @ weights
     else:
         weights = np.ones(1)
+        grey_s = samples[:, 0]
+        from skimage.filters import threshold_otsu
+        separation = fisher_ratio(grey_s, grey_s > threshold_otsu(grey_s)) if np.ptp(grey_s) > 0 else 0.0
+    bright, margin = solid_side(grey_s, near)
+    decided = "auto"
+    if solid != "auto":
+        bright, decided = solid == "bright", "given"
     min_area = max(1, int(round(math.pi / 4 * (min_feature_mm / pixel_mm) ** 2)))
+    bubble_area = math.pi / 4 * (bubble_mm / pixel_mm) ** 2 if bubble_mm > 0 else 0.0
     phase = np.empty((n, h, w), np.uint8)
-    phase_minus = np.empty_like(phase)
-    phase_plus = np.empty_like(phase)
+    minus = np.empty_like(phase)
+    plus = np.empty_like(phase)
     records: list[dict[str, Any]] = []
     qa_images: list[np.ndarray] = []
+    n_bubbles = 0
     for k in range(n):
         img = secs.images[k]
         grey = img if img.ndim == 2 else (img @ weights.astype(np.float32)).astype(np.float32)
-        a = rotations[k]
-        c, s = math.cos(a), math.sin(a)
-        m = np.float64([[c, -s, centres[k, 1] - c * c_ref[1] + s * c_ref[0]],
-                        [s, c, centres[k, 0] - s * c_ref[1] - c * c_ref[0]]])
-        reg = cv2.warpAffine(grey, m, (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                             borderMode=cv2.BORDER_REPLICATE)
-        if solid == "dark":
-            reg = np.float32(max(1.0, float(reg.max()))) - reg
+        reg = cv2.warpAffine(grey, _registration(wall, tubes, k), (w, h),
+                             flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REPLICATE)
+        reg, bleed = _unbleed_wall(reg, wall.ref, wall.radius_px, pack)
         try:
             seg = segment_slice(reg, pack, stats_mask, threshold=threshold, denoise_px=denoise_px,
                                 illumination_degree=illumination_degree, min_area_px=min_area,
-                                delta_fraction=qa_delta)
+                                delta_fraction=qa_delta, bright_solid=bright,
+                                bubble_area_px=bubble_area)
         except ValueError as exc:
             raise ScanError(f"{label(k)}: cannot segment ({exc})") from None
+        flags = wall.flags[k]
         if seg.automatic and not (np.isfinite(seg.level_void) and np.isfinite(seg.level_solid)):
-            flags[k].append("one-phase")
+            flags.append("one-phase")
         phase[k] = phase_plane(seg.solid, pack, tube_mask)
-        phase_minus[k] = phase_plane(seg.solid_minus, pack, tube_mask)
-        phase_plus[k] = phase_plane(seg.solid_plus, pack, tube_mask)
+        minus[k] = phase_plane(seg.solid_minus, pack, tube_mask)
+        plus[k] = phase_plane(seg.solid_plus, pack, tube_mask)
+        n_bubbles += seg.bubbles
+        f = wall.fits[k]
         records.append({
             "index": k, "file": secs.names[k], "number": secs.numbers[k],
-            "wall": fits[k].to_dict(), "wall_free_radius_px": free_fits[k].r,
-            "rotation_deg": math.degrees(rotations[k]),
-            "tubes_px": [[float(v) for v in p] if np.isfinite(p[0]) else None for p in tube_px[k]],
+            "wall": f.to_dict(), "wall_free_radius_px": float(wall.free_r[k]),
+            "rotation_deg": math.degrees(float(tubes.rotations[k])),
+            "tubes_px": [[float(v) for v in p] if np.isfinite(p[0]) else None for p in tubes.per_slice[k]],
             "threshold": seg.threshold, "delta": seg.delta, "level_void": seg.level_void,
             "level_solid": seg.level_solid, "illumination_range": list(seg.illumination_range),
-            "flags": flags[k]})
-        if qa_dir is not None:
-            qa_images.append(np.clip(seg.corrected / max(seg.level_solid * 1.3, 1e-3) * 255, 0, 255)
-                             .astype(np.uint8) if np.isfinite(seg.level_solid) else
-                             np.clip(seg.corrected * 255, 0, 255).astype(np.uint8))
+            "bubbles": seg.bubbles, "wall_blur_px": bleed, "flags": flags})
+        if keep_images:
+            top = max(seg.level_solid, seg.level_void) if np.isfinite(seg.level_solid) else 1.0
+            qa_images.append(np.clip(seg.corrected / max(top * 1.3, 1e-3) * 255, 0, 255).astype(np.uint8))
         if progress is not None:
             progress("segment", k + 1, n)
+    return _Segmented(phase=phase, minus=minus, plus=plus, records=records, qa_images=qa_images,
+                      weights=weights, separation=float(separation), bright=bool(bright),
+                      margin=float(margin), decided=decided, bubbles=n_bubbles)
 
-    parameters = {"column_mm": float(column_mm), "slice_mm": float(slice_mm), "n_tubes": n_tubes,
-                  "tube_mm": float(tube_mm), "particle_mm": float(particle_mm),
-                  "threshold": None if threshold is None else float(threshold), "solid": solid,
-                  "qa_delta": float(qa_delta), "denoise_px": float(denoise_px),
-                  "illumination_degree": int(illumination_degree),
-                  "min_feature_mm": float(min_feature_mm), "register_rotation": bool(register_rotation)}
+
+def _unbleed_wall(reg: np.ndarray, ref: tuple[float, float], r_px: float, pack: np.ndarray
+                  ) -> tuple[np.ndarray, float | None]:
+    """Take the wall's blurred light back out of the packing pixels next to it.
+
+    A lens blurs the wall into the first pixels of the packing; a wall much
+    brighter or darker than the resin then makes them look like the other
+    phase. The registered slice's median radial profile across the wall is
+    fitted with a blurred step (``a + (b - a) Phi((r - R) / sigma)``, R the
+    fitted wall radius); inside the wall, where a share ``w = Phi(-d /
+    sigma)`` of a pixel's light is the wall's, the pixel becomes ``(I - w b)
+    / (1 - w)`` (``w`` at most 0.45). Returns the slice and ``sigma`` (None
+    when no step fits).
+    """
+    from scipy.special import ndtr
+
+    h, w = reg.shape
+    radii = np.arange(r_px - 8.0, r_px + 6.0, 0.5)
+    ang = np.linspace(0, 2 * np.pi, 180, endpoint=False)
+    sy = (ref[0] + np.sin(ang)[:, None] * radii[None, :]).astype(np.float32)
+    sx = (ref[1] + np.cos(ang)[:, None] * radii[None, :]).astype(np.float32)
+    ok = ((sy >= 0) & (sy <= h - 1) & (sx >= 0) & (sx <= w - 1)).all(axis=1)
+    if ok.sum() < 45:
+        return reg, None
+    prof = np.median(cv2.remap(reg, sx[ok], sy[ok], cv2.INTER_LINEAR), axis=0).astype(np.float64)
+    best = None
+    for sigma in np.arange(0.4, 3.01, 0.1):
+        phi = ndtr((radii - r_px) / sigma)
+        A = np.column_stack([1 - phi, phi])
+        coef, *_ = np.linalg.lstsq(A, prof, rcond=None)
+        err = float(((A @ coef - prof) ** 2).sum())
+        if best is None or err < best[0]:
+            best = (err, sigma, coef)
+    _, sigma, (a, b) = best
+    if abs(b - a) < 1e-3:
+        return reg, float(sigma)
+    jj = np.arange(h, dtype=np.float32)[:, None]
+    ii = np.arange(w, dtype=np.float32)[None, :]
+    d = np.float32(r_px) - np.hypot(jj - np.float32(ref[0]), ii - np.float32(ref[1]))
+    band = pack & (d < 3.5 * sigma)
+    wgt = np.minimum(ndtr(-d[band] / sigma), 0.45).astype(np.float32)
+    out = reg.copy()
+    out[band] = (reg[band] - wgt * np.float32(b)) / (1 - wgt)
+    return out, float(sigma)
+
+
+def scan_confidence(wall: WallFit, tubes: TubeFit, seg: _Segmented) -> dict[str, Any]:
+    """The stack's confidence: ``ok`` or ``low``, with every reason and the figures behind it."""
+    q = wall.quality
+    reasons = []
+    if q.get("support_median") is not None and q["support_median"] < 0.8:
+        reasons.append(f"wall edge on only {100 * q['support_median']:.0f}% of the circle")
+    if q.get("rms_px_median") is not None and q["rms_px_median"] > 0.8:
+        reasons.append(f"wall fit residual {q['rms_px_median']:.2f} px")
+    if q.get("band_roughness") is not None and q["band_roughness"] > 0.1:
+        reasons.append(f"material outside the wall not uniform (roughness {q['band_roughness']:.2f})")
+    if wall.method.startswith("gradient Hough"):
+        reasons.append("too few sections for the change map: wall found by the gradient fallback")
+    for i, (sc, cov) in enumerate(zip(tubes.scores, tubes.coverage)):
+        if sc < 0.45 or cov < 0.6:
+            reasons.append(f"tube {i + 1} weak (still-disc score {sc:.2f}, edge coverage {100 * cov:.0f}%)")
+    if tubes.counted.startswith("counted") and len(tubes.candidates) > len(tubes.ref):
+        nxt = tubes.candidates[len(tubes.ref)]
+        if nxt >= 0.3:
+            reasons.append(f"a further tube-like still disc scores {nxt:.2f}")
+    if seg.separation < 4.0:
+        reasons.append(f"phases poorly separated (Fisher ratio {seg.separation:.1f})")
+    if seg.decided == "auto" and abs(seg.margin) < 0.12:
+        reasons.append(f"pellets' side uncertain (margin {seg.margin:+.2f})")
+    flagged = sum(1 for r in seg.records if r["flags"])
+    if flagged > 0.1 * len(seg.records):
+        reasons.append(f"{flagged} of {len(seg.records)} slices flagged")
+    return {"level": "low" if reasons else "ok", "reasons": reasons,
+            "wall": {**q, "method": wall.method},
+            "tubes": [{"score": s, "coverage": c} for s, c in zip(tubes.scores, tubes.coverage)],
+            "phase_separation_fisher": seg.separation, "solid_margin": seg.margin,
+            "flagged_slices": flagged}
+
+
+def _assemble(secs: Sections, wall: WallFit, tubes: TubeFit, seg: _Segmented, pixel_mm: float,
+              params: dict[str, Any]) -> tuple[Bed, dict[str, list[float]]]:
+    """The bed with its provenance and threshold sensitivity."""
+    c_ref = wall.ref
+    h, w = secs.shape
+    confidence = scan_confidence(wall, tubes, seg)
     provenance: dict[str, Any] = {
-        "software": "bedscan", "version": __version__, "command": "scan",
-        "parameters": parameters,
+        "software": "bedscan", "version": __version__, "command": "scan", "parameters": params,
         "inputs": [{"file": nm, "number": int(num), "sha256": dg}
                    for nm, num, dg in zip(secs.names, secs.numbers, secs.sha256)],
         "image_shape": [h, w], "pixel_mm": pixel_mm,
-        "wall": {"radius_px": r_med, "radius_mad_px": r_mad, "centre_px": list(c_ref),
-                 "rms_px_median": rms_med},
-        "tubes": [{"cy_px": ty, "cx_px": tx, "r_px": tube_r, "score": sc}
-                  for (ty, tx), sc in zip(tubes_ref, tube_scores)],
-        "colour_weights": [float(v) for v in weights],
-        "threshold_mode": "automatic (midpoint of phase levels)" if threshold is None else "manual",
-        "slices": records,
+        "wall": {"radius_px": wall.radius_px, "radius_mad_px": wall.radius_mad_px,
+                 "centre_px": list(c_ref), "rms_px_median": wall.quality.get("rms_px_median"),
+                 "method": wall.method},
+        "tubes": [{"cy_px": ty, "cx_px": tx, "r_px": tubes.radius_px, "score": sc, "coverage": cv}
+                  for (ty, tx), sc, cv in zip(tubes.ref, tubes.scores or [None] * len(tubes.ref),
+                                              tubes.coverage or [None] * len(tubes.ref))],
+        "tube_count": {"n": len(tubes.ref), "how": tubes.counted},
+        "colour_weights": [float(v) for v in seg.weights],
+        "colour_reduction": ("grey input" if len(seg.weights) == 1 else
+                             "non-negative channel weights maximising Fisher's ratio of the two phases"),
+        "solid": {"pellets": "bright" if seg.bright else "dark", "decided": seg.decided,
+                  "margin": seg.margin,
+                  "rule": "the phase that gains share from the wall (first ~1 mm) to the bulk"},
+        "bubbles": {"max_mm": params["bubble_mm"], "removed": seg.bubbles,
+                    "rule": "round components of the pellets' side wholly in void count as void"},
+        "threshold_mode": "automatic (midpoint of phase levels)" if params["threshold"] is None else "manual",
+        "confidence": confidence,
+        "slices": seg.records,
     }
-    bed = Bed(phase, spacing_mm=(float(slice_mm), pixel_mm, pixel_mm),
+    bed = Bed(seg.phase, spacing_mm=(params["slice_mm"], pixel_mm, pixel_mm),
               axis_yx_mm=((c_ref[0] + 0.5) * pixel_mm, (c_ref[1] + 0.5) * pixel_mm),
-              radius_mm=column_mm / 2.0,
-              inserts_mm=[((ty + 0.5) * pixel_mm, (tx + 0.5) * pixel_mm, tube_mm / 2.0)
-                          for ty, tx in tubes_ref],
-              particle_diameter_mm=float(particle_mm), source="measured", provenance=provenance)
-    sensitivity, per_slice = _sensitivity(bed, phase_minus, phase_plus, qa_delta)
+              radius_mm=params["column_mm"] / 2.0,
+              inserts_mm=[((ty + 0.5) * pixel_mm, (tx + 0.5) * pixel_mm, params["tube_mm"] / 2.0)
+                          for ty, tx in tubes.ref],
+              particle_diameter_mm=params["particle_mm"], source="measured", provenance=provenance)
+    sensitivity, per_slice = _sensitivity(bed, seg.minus, seg.plus, params["qa_delta"])
     provenance["threshold_sensitivity"] = sensitivity
-    if qa_dir is not None:
-        write_qa(Path(qa_dir), bed, qa_images, records, {**sensitivity, **per_slice},
-                 progress=progress)
-    log.info("scanned %d slices: %.5f mm/px, %d tubes, %d flagged slices", n, pixel_mm, n_tubes,
-             sum(1 for f in flags if f))
-    return bed
-
-
-def _tube_coverage(geo: list[np.ndarray], fits: list[CircleFit], centres: np.ndarray,
-                   c_ref: tuple[float, float], cy: float, cx: float, tube_r: float,
-                   wall_r: float, slices: np.ndarray) -> tuple[float, np.ndarray]:
-    """Fit a candidate tube on every slice; return its mean edge coverage and its centres.
-
-    On each slice the ring of known radius is refined (centre only) near the
-    candidate; the slice's coverage is the share of the ring with an edge of
-    the sign opposite to the wall's at the fitted radius, at least 0.4 times as strong as
-    that slice's wall edge (0 where the fit fails). Centres are NaN there and
-    on slices not in ``slices``.
-    """
-    pos = np.full((len(geo), 2), np.nan)
-    cov = np.zeros(len(geo))
-    # tubes and column are of one material: seen from the packing, the tube's edge steps
-    # the same way as the wall's, so going outwards across it the sign is the wall's opposite
-    # (an upright pellet of about the tube's size has the wall's sign and never counts)
-    pol = -1.0 if float(np.median([f.polarity for f in fits])) > 0 else 1.0
-    for k in slices:
-        g = geo[k]
-        sy, sx = cy - c_ref[0] + centres[k, 0], cx - c_ref[1] + centres[k, 1]
-        f = refine_circle(g, sy, sx, tube_r, half_width_px=3.5, radius=tube_r, n_angles=180,
-                          passes=2, polarity=pol)
-        if f is None or f.support < 0.5 or f.rms_px > 1.5 or \
-                math.hypot(f.cy - sy, f.cx - sx) > max(3.0, 0.02 * wall_r):
-            continue
-        cov[k], _ = ring_coverage(g, f.cy, f.cx, tube_r, 0.4 * fits[k].strength, polarity=pol)
-        pos[k] = (f.cy, f.cx)
-    return float(cov[slices].mean()), pos
+    log.info("scanned %d slices: %.5f mm/px, %d tubes, %d flagged slices, confidence %s", len(secs),
+             pixel_mm, len(tubes.ref), confidence["flagged_slices"], confidence["level"])
+    return bed, per_slice
 
 
 def _sensitivity(bed: Bed, minus: np.ndarray, plus: np.ndarray, delta: float
@@ -434,3 +458,39 @@ def _sensitivity(bed: Bed, minus: np.ndarray, plus: np.ndarray, delta: float
             out[f"bulk_voidage{key}"] = None
             out["note"] = str(exc)
     return out, per
+
+
+def preview(sections: Sectionish, out_dir: str | os.PathLike, *, column_mm: float = 80.0,
+            n_tubes: int | Literal["auto"] = 0, tube_mm: float = 8.0,
+            geometry: str | os.PathLike | None = None, n_show: int = 4,
+            max_sections: int = 16) -> dict[str, Any]:
+    """The detected wall and tubes drawn on a few sections, before a full scan.
+
+    The geometry is fitted on at most ``max_sections`` sections spread over
+    the stack (enough for the change map), and drawn on ``n_show`` of them
+    (``preview_NNN.png`` in ``out_dir``, with ``preview.json``: the wall,
+    tubes, pixel size and confidence figures). Returns that record.
+    """
+    _check(1.0, column_mm, 1.0, n_tubes, tube_mm, "auto", None, 0.0)
+    full = sections if isinstance(sections, Sections) else load_sections(sections)
+    where = str(sections) if isinstance(sections, (str, os.PathLike)) else "sections"
+    pick = np.unique(np.linspace(0, len(full) - 1, min(len(full), max_sections)).round().astype(int))
+    secs = Sections(images=[full.images[k] for k in pick], names=[full.names[k] for k in pick],
+                    numbers=[full.numbers[k] for k in pick], sha256=[full.sha256[k] for k in pick],
+                    bit_depth=[full.bit_depth[k] for k in pick])
+    if geometry is None:
+        wall = fit_wall(secs, label=lambda k: f"{secs.names[k]} (slice {secs.numbers[k]})")
+        tube_r = tube_mm / 2.0 / (column_mm / (2.0 * wall.radius_px))
+        tubes = fit_tubes(secs, wall, n_tubes=None if n_tubes == "auto" else int(n_tubes),
+                          tube_r=tube_r, tube_mm=tube_mm, where=where)
+    else:
+        wall, tubes = read_geometry(geometry, full, column_mm=column_mm, tube_mm=tube_mm)
+        secs = full
+        pick = np.arange(len(full))
+    pixel_mm = column_mm / (2.0 * wall.radius_px)
+    record = geometry_record(secs, wall, tubes, pixel_mm=pixel_mm, column_mm=column_mm, tube_mm=tube_mm)
+    record["wall_quality"] = wall.quality
+    record["tube_scores"] = tubes.scores
+    show = np.unique(np.linspace(0, len(secs) - 1, min(len(secs), n_show)).round().astype(int))
+    write_preview(Path(out_dir), secs, wall, tubes, show, record)
+    return record

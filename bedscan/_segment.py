@@ -3,9 +3,13 @@
 Steps, all restricted to the packing space (inside the wall, outside the
 tubes, a few pixels clear of both):
 
-1. **Colour to grey**: a fixed projection of the colour channels (the
-   stack's first principal component inside the packing space, so resin and
-   metal separate as far as the colours allow), scaled to the input's 0..1.
+1. **Colour to grey**: one projection of the colour channels for the whole
+   stack, chosen on that stack (:func:`colour_weights`): the non-negative
+   channel weights (summing to 1) that separate the two phases best by
+   Fisher's criterion, the phases taken from a two-cluster split of colour
+   samples of the packing space. Non-negative weights keep the light
+   multiplicative, which step 3 relies on. Which phase is the pellets is
+   decided once per stack (:func:`solid_side`).
 2. **Light denoising**: a small Gaussian (default sigma 0.7 px).
 3. **Illumination correction**: the light is multiplicative and shared by
    both phases, so ``log(grey) = P(x, y) + c * solid`` is fitted by least
@@ -13,12 +17,17 @@ tubes, a few pixels clear of both):
    degree 3) and ``c`` the phase contrast; the image is divided by
    ``exp(P)`` normalised to mean 1 over the packing space.
 4. **Threshold**: the midpoint of the two phase levels (medians of the
-   edge-free pixels of each class), iterated from Otsu's threshold. On a
+   edge-free pixels of each class), iterated from Otsu's threshold; then
+   each phase's level is fitted as its own smooth surface (a polynomial one
+   degree above the light field's), so light that adds (glare, flare) as
+   well as multiplies is followed, and the threshold is the surface midway. On a
    blurred edge the midpoint is where the true boundary lies, so areas are
    unbiased by blur, unlike Otsu's threshold, which moves with the phase
    proportions. A manual threshold (in corrected 0..1 units) overrides it.
 5. **Cleanup**: solid specks and void holes smaller than ``min_area_px``
-   are removed; nothing else is changed.
+   are removed, and so are **bubbles**: small round components of the solid
+   phase's side that lie wholly in void (air pores in the resin, which can
+   look like either phase) count as void.
 """
 
 from __future__ import annotations
@@ -33,7 +42,8 @@ from compare import INSERT, OUTSIDE, SOLID, VOID
 
 from ._geometry import gradient_magnitude
 
-__all__ = ["SliceSegmentation", "segment_slice", "packing_masks", "colour_weights", "phase_plane"]
+__all__ = ["SliceSegmentation", "segment_slice", "packing_masks", "colour_weights", "phase_plane",
+           "solid_side", "fisher_ratio"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,6 +67,8 @@ class SliceSegmentation:
         Minimum and maximum of the fitted light field over the packing space.
     automatic : bool
         False when the threshold was given.
+    bubbles : int
+        Components taken for bubbles and set to void.
     """
 
     solid: np.ndarray
@@ -69,6 +81,7 @@ class SliceSegmentation:
     corrected: np.ndarray
     illumination_range: tuple[float, float]
     automatic: bool
+    bubbles: int = 0
 
 
 def packing_masks(shape: tuple[int, int], centre: tuple[float, float], radius_px: float,
@@ -85,24 +98,77 @@ def packing_masks(shape: tuple[int, int], centre: tuple[float, float], radius_px
     return inside & ~tubes, tubes
 
 
-def colour_weights(samples: np.ndarray) -> np.ndarray:
-    """Non-negative channel weights (summing to 1) along the samples' main colour axis.
+def fisher_ratio(values: np.ndarray, labels: np.ndarray) -> float:
+    """Fisher's separation of two classes on one axis: ``(m1 - m0)^2 / (v0 + v1)``."""
+    a, b = values[~labels], values[labels]
+    if a.size < 2 or b.size < 2:
+        return 0.0
+    return float((b.mean() - a.mean()) ** 2 / max(a.var() + b.var(), 1e-12))
+
+
+def _two_clusters(x: np.ndarray) -> np.ndarray:
+    """Two-cluster split (k-means, deterministic start) of colour samples; True = brighter."""
+    data = np.ascontiguousarray(x, np.float32)
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 1e-4)
+    order = np.argsort(data.sum(axis=1))
+    init = np.zeros(len(data), np.int32)
+    init[order[len(order) // 2:]] = 1
+    _, lab, centres = cv2.kmeans(data, 2, init.reshape(-1, 1), crit, 1, cv2.KMEANS_USE_INITIAL_LABELS)
+    lab = lab.ravel().astype(bool)
+    if centres[1].sum() < centres[0].sum():
+        lab = ~lab
+    return lab
+
+
+def colour_weights(samples: np.ndarray, step: float = 0.05) -> tuple[np.ndarray, float]:
+    """Non-negative channel weights (summing to 1) that separate the two phases best.
 
     Parameters
     ----------
     samples : (K, 3) ndarray
         Colour values from the packing space of a few slices.
+    step : float, optional
+        Grid step on the weight simplex.
+
+    Returns
+    -------
+    weights, separation
+        The weights and Fisher's ratio of the two clusters on that projection.
     """
     x = np.asarray(samples, np.float64)
-    cov = np.cov(x, rowvar=False)
-    vals, vecs = np.linalg.eigh(cov)
-    v = vecs[:, int(np.argmax(vals))]
-    if v.sum() < 0:
-        v = -v
-    v = np.clip(v, 0.0, None)
-    if v.sum() <= 1e-9:
-        return np.full(3, 1.0 / 3.0)
-    return v / v.sum()
+    lab = _two_clusters(x)
+    best = (np.full(3, 1.0 / 3.0), -1.0)
+    m = int(round(1.0 / step))
+    for i in range(m + 1):
+        for j in range(m + 1 - i):
+            w = np.array([i, j, m - i - j], np.float64) / m
+            f = fisher_ratio(x @ w, lab)
+            if f > best[1] + 1e-12:
+                best = (w, f)
+    # one more round with the classes split on the best projection
+    p = x @ best[0]
+    lab2 = p > threshold_otsu(p) if np.ptp(p) > 0 else lab
+    w, f = best
+    return w, fisher_ratio(x @ w, lab2)
+
+
+def solid_side(values: np.ndarray, near_wall: np.ndarray) -> tuple[bool, float]:
+    """Whether the pellets are the bright phase, and the margin of the decision.
+
+    ``values`` are grey samples of the packing space, ``near_wall`` marks
+    those within about a millimetre of the wall. Next to a wall the packing
+    is mostly resin (the voidage runs to 1 at the wall), while in the bulk it
+    is mostly pellets (voidage about 0.4): the phase that gains share going
+    inwards from the wall is the solid. The margin is the difference between
+    the bright phase's share in the bulk and next to the wall (positive:
+    pellets bright).
+    """
+    t = threshold_otsu(values) if np.ptp(values) > 0 else float(values.mean())
+    bright = values > t
+    if near_wall.sum() < 20 or (~near_wall).sum() < 20:
+        return True, 0.0
+    d = float(bright[~near_wall].mean() - bright[near_wall].mean())
+    return d >= 0, d
 
 
 def _design(jj: np.ndarray, ii: np.ndarray, shape: tuple[int, int], degree: int) -> np.ndarray:
@@ -141,6 +207,47 @@ def _light_field(coef: np.ndarray, shape: tuple[int, int], degree: int) -> np.nd
     return np.exp(ypow @ c.astype(np.float32) @ xpow.T)
 
 
+def _poly_field(coef: np.ndarray, shape: tuple[int, int], degree: int) -> np.ndarray:
+    """The :func:`_design` polynomial on the whole grid, evaluated separably."""
+    h, w = shape
+    y = 2.0 * np.arange(h) / max(h - 1, 1) - 1.0
+    x = 2.0 * np.arange(w) / max(w - 1, 1) - 1.0
+    c = np.zeros((degree + 1, degree + 1))
+    c[0, 0] = coef[0]
+    n = 1
+    for d in range(1, degree + 1):
+        for p in range(d + 1):
+            c[p, d - p] = coef[n]
+            n += 1
+    ypow = (y[:, None] ** np.arange(degree + 1)[None, :]).astype(np.float32)
+    xpow = (x[:, None] ** np.arange(degree + 1)[None, :]).astype(np.float32)
+    return ypow @ c.astype(np.float32) @ xpow.T
+
+
+def _two_level_fields(vals: np.ndarray, jj: np.ndarray, ii: np.ndarray, shape: tuple[int, int],
+                      t: float, degree: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """Dark and bright phase levels as smooth surfaces (least squares on the calm samples)."""
+    A = _design(jj.astype(np.float64), ii.astype(np.float64), shape, degree)
+    tv = np.full(vals.shape, t)
+    c0 = c1 = None
+    for _ in range(4):
+        hi = vals > tv
+        if hi.sum() < 3 * A.shape[1] or (~hi).sum() < 3 * A.shape[1]:
+            return None
+        c0 = np.linalg.lstsq(A[~hi], vals[~hi], rcond=None)[0]
+        c1 = np.linalg.lstsq(A[hi], vals[hi], rcond=None)[0]
+        tv = 0.5 * (A @ c0 + A @ c1)
+    lo_map, hi_map = _poly_field(c0, shape, degree), _poly_field(c1, shape, degree)
+    gap = hi_map - lo_map
+    med = float(np.median(A @ c1 - A @ c0))
+    if not med > 0:
+        return None
+    # where the surfaces run together (far outside the samples) keep a fifth of the usual gap
+    mid = 0.5 * (hi_map + lo_map)
+    gap = np.maximum(gap, 0.2 * med)
+    return mid - 0.5 * gap, mid + 0.5 * gap
+
+
 def _levels(values: np.ndarray, t: float) -> tuple[float, float]:
     lo = values[values <= t]
     hi = values[values > t]
@@ -161,16 +268,48 @@ def _cleanup(solid: np.ndarray, pack: np.ndarray, min_area_px: int) -> np.ndarra
     return out & pack
 
 
+def _remove_bubbles(solid: np.ndarray, pack: np.ndarray, max_area_px: float) -> tuple[np.ndarray, int]:
+    """Small round solid components wholly inside void (not touching the packing's edge) -> void."""
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(solid.astype(np.uint8), connectivity=8)
+    if n <= 1:
+        return solid, 0
+    area = stats[1:, cv2.CC_STAT_AREA]
+    cand = np.flatnonzero((area <= max_area_px) & (area >= 3)) + 1
+    if cand.size == 0:
+        return solid, 0
+    edge = ~pack
+    edge_touch = np.zeros(n, bool)
+    grown = cv2.dilate(edge.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    edge_touch[np.unique(lab[grown & solid])] = True
+    out = solid.copy()
+    count = 0
+    for c in cand:
+        if edge_touch[c]:
+            continue
+        x, y, w, h = stats[c, :4]
+        sub = (lab[y:y + h, x:x + w] == c).astype(np.uint8)
+        cnts, _ = cv2.findContours(sub, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        per = sum(cv2.arcLength(ct, True) for ct in cnts)
+        a = float(stats[c, cv2.CC_STAT_AREA])
+        # a digital disc's perimeter runs short of 2 pi r by about a pixel
+        round_ = 4 * np.pi * a / max((per + np.pi) ** 2, 1e-9)
+        if round_ >= 0.7 and max(w, h) <= 1.6 * min(w, h):
+            out[y:y + h, x:x + w][sub.astype(bool)] = False
+            count += 1
+    return out, count
+
+
 def segment_slice(grey: np.ndarray, pack: np.ndarray, stats_mask: np.ndarray, *,
                   threshold: float | None = None, denoise_px: float = 0.7,
                   illumination_degree: int = 3, min_area_px: int = 6,
-                  delta_fraction: float = 0.05) -> SliceSegmentation:
+                  delta_fraction: float = 0.05, bright_solid: bool = True,
+                  bubble_area_px: float = 0.0) -> SliceSegmentation:
     """Segment one registered grey section into solid and void.
 
     Parameters
     ----------
     grey : (M, N) ndarray of float32
-        Registered grey image (0..1 scale), solid brighter than void.
+        Registered grey image (0..1 scale).
     pack : (M, N) ndarray of bool
         Packing-space pixels (where the result is defined).
     stats_mask : (M, N) ndarray of bool
@@ -186,6 +325,11 @@ def segment_slice(grey: np.ndarray, pack: np.ndarray, stats_mask: np.ndarray, *,
         Smallest solid speck / void hole kept.
     delta_fraction : float, optional
         Threshold sensitivity step as a share of the phase contrast.
+    bright_solid : bool, optional
+        The pellets are the bright phase (else the dark one).
+    bubble_area_px : float, optional
+        Round components of the solid's side smaller than this that lie
+        wholly in void are bubbles and count as void (0 = none).
 
     Returns
     -------
@@ -249,13 +393,36 @@ def segment_slice(grey: np.ndarray, pack: np.ndarray, stats_mask: np.ndarray, *,
             m0, m1 = _levels(vals, t)
     contrast = (m1 - m0) if np.isfinite(m1 - m0) else 0.0
     delta = delta_fraction * abs(contrast)
-    # the sensitivity masks skip the speck cleanup (it moves the voidage by ~1e-4)
-    results = [_cleanup((g > t) & pack, pack, min_area_px), (g > t - delta) & pack,
-               (g > t + delta) & pack]
+    tmap: np.ndarray | float = t
+    dmap: np.ndarray | float = delta
+    if threshold is None and illumination_degree > 0 and contrast > 0:
+        # light that adds (glare, flare) as well as multiplies: each phase's level is its own
+        # smooth surface, and the threshold the surface midway between them
+        fields = _two_level_fields(vals, jj, ii, shape, t, illumination_degree + 1)
+        if fields is not None:
+            lo_map, hi_map = fields
+            tmap = 0.5 * (lo_map + hi_map)
+            dmap = delta_fraction * (hi_map - lo_map)
+            t = float(np.median(tmap[pack])) if pack.any() else t
+            delta = float(np.median(dmap[pack])) if pack.any() else delta
+            m0, m1 = float(np.median(lo_map[pack])), float(np.median(hi_map[pack]))
+    # the sensitivity masks skip the speck cleanup (it moves the voidage by ~1e-4); "minus"
+    # moves the threshold by delta towards the void level (more solid), "plus" away from it
+    if bright_solid:
+        raw, minus, plus = g > tmap, g > tmap - dmap, g > tmap + dmap
+        lv, ls = m0, m1
+    else:
+        raw, minus, plus = g <= tmap, g <= tmap + dmap, g <= tmap - dmap
+        lv, ls = m1, m0
+    solid = _cleanup(raw & pack, pack, min_area_px)
+    n_bubbles = 0
+    if bubble_area_px > 0:
+        solid, n_bubbles = _remove_bubbles(solid, pack, bubble_area_px)
+    results = [solid, minus & pack, plus & pack]
     return SliceSegmentation(solid=results[0], solid_minus=results[1], solid_plus=results[2],
-                             threshold=t, delta=delta, level_void=m0, level_solid=m1,
+                             threshold=t, delta=delta, level_void=lv, level_solid=ls,
                              corrected=g, illumination_range=(lo_f, hi_f),
-                             automatic=threshold is None)
+                             automatic=threshold is None, bubbles=n_bubbles)
 
 
 def phase_plane(solid: np.ndarray, pack: np.ndarray, tubes: np.ndarray) -> np.ndarray:

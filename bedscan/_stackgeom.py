@@ -238,8 +238,8 @@ def refine_edge_circle(image: np.ndarray, cy: float, cx: float, r: float, *, inn
     (``+- 3`` px about the fit on later passes). ``pick`` takes the
     outermost or innermost local maximum standing above ``level`` (default:
     ``k_noise`` times the 25th percentile of the derivative norm over the
-    window, and at least 0.3 of the profiles' median strongest edge), or the
-    strongest. ``radius`` holds the radius fixed. ``smooth_px`` is a
+    window, and at least 0.3 of the 25th percentile of the profiles'
+    strongest edges), or the strongest (every profile's, outliers rejected). ``radius`` holds the radius fixed. ``smooth_px`` is a
     Gaussian sigma applied to the image first (isotropic, so the circle does
     not move), for noisy images.
     """
@@ -274,12 +274,15 @@ def refine_edge_circle(image: np.ndarray, cy: float, cx: float, r: float, *, inn
         if level is None:
             # the quiet quarter of the window's samples gives the noise (a blurred edge fills
             # much of a narrow window, so a median would not); an edge also stands at least
-            # 0.3 of the typical strongest edge of a profile
+            # 0.3 of the weaker profiles' strongest edge (the quarter point: pellet edges
+            # stronger than the circle's own lie on a minority of profiles)
             level = max(k_noise * float(np.percentile(inner, 25)),
-                        0.3 * float(np.median(inner.max(axis=1))), 1e-6)
+                        0.3 * float(np.percentile(inner.max(axis=1), 25)), 1e-6)
         if pick == "strongest":
+            # every profile's strongest edge counts (a narrow window is all edge, so no noise
+            # level can be read from it); the outlier rejection drops the strays
             k = np.argmax(inner, axis=1) + 1
-            found = inner[np.arange(inner.shape[0]), k - 1] >= level
+            found = np.ones(inner.shape[0], bool)
         else:
             peak = (inner >= sd[:, :-2]) & (inner >= sd[:, 2:]) & (inner >= level)
             found = peak.any(axis=1)
@@ -378,15 +381,19 @@ def still_discs(change: np.ndarray, centre: tuple[float, float], wall_r: float, 
     n = int(math.ceil(rt + 7))
     yy, xx = np.mgrid[-n:n + 1, -n:n + 1]
     d = np.hypot(yy, xx)
+    r_in, r_out = rt + max(2.0, 0.2 * rt), rt + max(5.0, 0.6 * rt)
+    n = int(math.ceil(r_out + 2))
+    yy, xx = np.mgrid[-n:n + 1, -n:n + 1]
+    d = np.hypot(yy, xx)
     disc = (d <= max(rt - 2.0, 1.0)).astype(np.float64)
-    ring = ((d >= rt + 2.0) & (d <= rt + 5.0)).astype(np.float64)
+    ring = ((d >= r_in) & (d <= r_out)).astype(np.float64)
     kern = ring / ring.sum() - disc / disc.sum()
     resp = fftconvolve(g, kern[::-1, ::-1], mode="same")
     h, w = g.shape
     cy, cx = (centre[0] + 0.5) / scale - 0.5, (centre[1] + 0.5) / scale - 0.5
     jj, ii = np.mgrid[0:h, 0:w]
     dist = np.hypot(jj - cy, ii - cx)
-    allowed = dist <= wall_r / scale - rt - 3.0
+    allowed = dist <= wall_r / scale - r_out - 2.0
     packing = dist <= wall_r / scale - 3.0
     if not allowed.any():
         return [], 1.0
@@ -400,7 +407,7 @@ def still_discs(change: np.ndarray, centre: tuple[float, float], wall_r: float, 
         if not np.isfinite(work[j, i]):
             break
         rv = []
-        for rr in (rt + 2.5, rt + 3.5, rt + 4.5):
+        for rr in np.linspace(r_in, r_out, 4):
             rv.append(cv2.remap(g.astype(np.float32), (i + rr * np.cos(ang)).astype(np.float32)[None, :],
                                 (j + rr * np.sin(ang)).astype(np.float32)[None, :], cv2.INTER_LINEAR,
                                 borderMode=cv2.BORDER_REPLICATE)[0])

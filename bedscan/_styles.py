@@ -180,7 +180,7 @@ STYLES: dict[str, Style] = {
                           highlights=0.3),
     "lathe-bubbles": Style(name="lathe-bubbles", lathe=0.06, bubbles=6.0, bubble_mm=(0.3, 1.4)),
     "glare": Style(name="glare", glare=0.35, vignetting=0.45, illumination=0.3),
-    "soft": Style(name="soft", contrast=0.45, blur_px=2.2, noise=0.035),
+    "soft": Style(name="soft", contrast=0.55, blur_px=1.8, noise=0.03),
     "off-centre-1024": Style(name="off-centre-1024", image_px=1024, fill=0.70, offset=(0.09, -0.11),
                              shift_px=4.0),
     "full-frame": Style(name="full-frame", fill=0.96, wall_mm=6.0, offset=(0.0, 0.01)),

@@ -1,0 +1,447 @@
+"""The geometry stages of a scan: the column wall and the tubes on every section.
+
+:func:`fit_wall` finds the inner wall as the boundary of the packing (see
+:mod:`bedscan._stackgeom` for why: the packing changes from section to
+section, the container does not), calibrates nothing itself and returns the
+per-slice circles; :func:`fit_tubes` finds the tubes as still discs of the
+known diameter and follows them on every section (for the rotation);
+:func:`geometry_record` and :func:`read_geometry` write and read the fitted
+geometry as JSON, so a user can correct a fit by hand and scan again.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import cv2
+import numpy as np
+
+from ._geometry import CircleFit, coarse_wall, noise_sigma, refine_circle
+from ._load import ScanError, Sections
+from ._stackgeom import (MIN_SECTIONS, band_roughness, change_map, packing_circle,
+                         refine_edge_circle, still_discs, wall_steps)
+
+__all__ = ["WallFit", "TubeFit", "fit_wall", "fit_tubes", "geometry_record", "read_geometry",
+           "GEOMETRY_FORMAT", "TUBE_SCORE_MIN", "ROUGHNESS_MAX"]
+
+GEOMETRY_FORMAT = "bedscan-scan-geometry/1"
+
+TUBE_SCORE_MIN = 0.35
+"""Smallest still-disc score of a tube (change round it less change inside, over the packing's)."""
+
+ROUGHNESS_MAX = 0.1
+"""Largest band roughness (over the phase contrast) of the material just outside the inner wall."""
+
+_MAD = 1.4826
+
+ProgressFn = Callable[[str, int, int], None]
+
+
+def _robust(values: np.ndarray) -> tuple[float, float]:
+    med = float(np.median(values))
+    return med, _MAD * float(np.median(np.abs(values - med)))
+
+
+def _wrap(a: np.ndarray | float) -> np.ndarray:
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+@dataclass
+class WallFit:
+    """The inner wall on every section.
+
+    ``fits``: per-slice circles (radius held at ``radius_px`` after the
+    consensus); ``free_r``: each slice's own radius; ``method``: how the
+    coarse circle was found; ``quality``: the figures the QA confidence uses.
+    """
+
+    fits: list[CircleFit]
+    free_r: np.ndarray
+    radius_px: float
+    radius_mad_px: float
+    centres: np.ndarray
+    ref: tuple[float, float]
+    flags: list[list[str]]
+    method: str
+    smooth_px: float
+    quality: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class TubeFit:
+    """The tubes: consensus centres in the registered frame and per-slice positions."""
+
+    ref: list[tuple[float, float]]
+    radius_px: float
+    per_slice: np.ndarray
+    rotations: np.ndarray
+    scores: list[float]
+    coverage: list[float]
+    candidates: list[float]
+    counted: str
+
+
+def _scale_of(shape: tuple[int, int]) -> int:
+    return max(1, min(shape) // 256)
+
+
+def _smoothing(images: list[np.ndarray], s: float) -> float:
+    g = images[len(images) // 2]
+    g = g.mean(axis=2) if g.ndim == 3 else g
+    return float(max(1.5 * s, min(noise_sigma(g) / 0.015, 3.0)))
+
+
+def _coarse_from_stack(secs: Sections, s: float, smooth: float, label: Callable[[int], str]
+                       ) -> tuple[float, float, float, float, float, str] | None:
+    """Coarse wall (cy, cx, r), outer window, roughness ratio, and the method; None if unseen."""
+    sc = _scale_of(secs.shape)
+    change, mean = change_map(secs.images, scale=sc)
+    found = packing_circle(change, scale=sc)
+    if found is None:
+        return None
+    (cy, cx, r), _support = found
+    cands = wall_steps(mean, cy, cx, r, scale=sc, start_px=4 + 8 * s)
+    contrast = 2.0 * float(np.median(change[change > np.percentile(change, 60)]))
+    probe = np.unique(np.linspace(0, len(secs) - 1, min(len(secs), 5)).round().astype(int))
+    best = None
+    for j, c in enumerate(cands):
+        up = 4 + 4 * s if j + 1 == len(cands) else min(4 + 4 * s, 0.5 * (cands[j + 1] - c))
+        fits = [refine_edge_circle(secs.images[k], cy, cx, c, inner_px=4 + 2 * s, outer_px=up,
+                                   smooth_px=smooth) for k in probe]
+        good = [(k, f) for k, f in zip(probe, fits) if f is not None]
+        if len(good) < max(1, len(probe) // 2 + 1):
+            continue
+        sup = float(np.median([f.support for _, f in good]))
+        rms = float(np.median([f.rms_px for _, f in good]))
+        rough = float(np.median([band_roughness(secs.images[k], f.cy, f.cx, f.r, inner_px=1.5 + s,
+                                                outer_px=2 + 3 * s) for k, f in good])) / max(contrast, 1e-6)
+        if sup < 0.5 or rms > 1.0:
+            continue
+        if rough <= ROUGHNESS_MAX:
+            return cy, cx, c, up, rough, "change map"
+        if best is None or rough < best[4]:
+            best = (cy, cx, c, up, rough, "change map (rough band)")
+    return best
+
+
+def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
+             label: Callable[[int], str] | None = None) -> WallFit:
+    """Inner wall circle of every section (see the module docstring)."""
+    n = len(secs)
+    label = label or (lambda k: secs.names[k])
+    s = min(secs.shape) / 512.0
+    smooth = _smoothing(secs.images, s)
+    coarse = _coarse_from_stack(secs, s, smooth, label) if n >= MIN_SECTIONS else None
+    fits: list[CircleFit] = []
+    rough = float("nan")
+    if coarse is not None:
+        cy, cx, r, up, rough, method = coarse
+        for k in range(n):
+            f = refine_edge_circle(secs.images[k], cy, cx, r, inner_px=4 + 2 * s, outer_px=up,
+                                   smooth_px=smooth)
+            if f is None or f.support < 0.45 or f.rms_px > 1.5:
+                detail = ("the circle leaves the image" if f is None else
+                          f"only {100 * f.support:.0f}% of the circle has an edge, rms {f.rms_px:.2f} px")
+                raise ScanError(f"{label(k)}: no column wall found ({detail})")
+            fits.append(f)
+            if progress is not None:
+                progress("wall", k + 1, n)
+    else:
+        method = "gradient Hough (packing brighter than the wall)"
+        for k in range(n):
+            img = secs.images[k]
+            g = img if img.ndim == 2 else img.mean(axis=2, dtype=np.float32)
+            c = coarse_wall(g)
+            if c is None:
+                raise ScanError(f"{label(k)}: no column wall found (no circular edge in the image)")
+            f = refine_circle(g, *c, half_width_px=max(6.0, 0.05 * c[2]), pick="outermost",
+                              smooth_px=smooth)
+            if f is None or f.support < 0.6 or f.rms_px > 1.5:
+                detail = ("the circle leaves the image" if f is None else
+                          f"only {100 * f.support:.0f}% of the circle has an edge, rms {f.rms_px:.2f} px")
+                raise ScanError(f"{label(k)}: no column wall found ({detail})")
+            fits.append(f)
+            if progress is not None:
+                progress("wall", k + 1, n)
+    radii = np.array([f.r for f in fits])
+    r_med, r_mad = _robust(radii)
+    flags: list[list[str]] = [[] for _ in range(n)]
+    r_tol = max(4.0 * r_mad, 0.5 + 0.002 * r_med)
+    for k in range(n):
+        if abs(radii[k] - r_med) > r_tol:
+            flags[k].append("wall-radius")
+        # the bore is one cylinder: with its radius known, the centre is fitted again alone
+        # a slice whose own radius strayed starts from a worse centre: a wider window
+        hw = 3.0 if abs(radii[k] - r_med) <= r_tol else 3.0 + abs(radii[k] - r_med)
+        refit = refine_edge_circle(secs.images[k], fits[k].cy, fits[k].cx, r_med, inner_px=hw,
+                                   outer_px=hw, radius=r_med, level=fits[k].level, smooth_px=smooth)
+        if refit is not None and refit.support >= 0.5:
+            fits[k] = refit
+        else:
+            flags[k].append("wall-refit")
+    centres = np.array([[f.cy, f.cx] for f in fits])
+    rms = np.array([f.rms_px for f in fits])
+    rms_med, rms_mad = _robust(rms)
+    c_med = np.median(centres, axis=0)
+    dev = np.hypot(*(centres - c_med).T)
+    d_med, d_mad = _robust(dev)
+    for k in range(n):
+        if rms[k] > max(3.0 * rms_med, rms_med + 5 * rms_mad):
+            flags[k].append("wall-residual")
+        if fits[k].support < 0.8:
+            flags[k].append("wall-partial")
+        if dev[k] > max(d_med + 5.0 * d_mad, 3.0 + d_med):
+            flags[k].append("wall-centre")
+    quality = {"support_median": float(np.median([f.support for f in fits])),
+               "rms_px_median": rms_med, "radius_mad_px": r_mad,
+               "band_roughness": None if not math.isfinite(rough) else rough}
+    return WallFit(fits=fits, free_r=radii, radius_px=r_med, radius_mad_px=r_mad, centres=centres,
+                   ref=(float(c_med[0]), float(c_med[1])), flags=flags, method=method,
+                   smooth_px=smooth, quality=quality)
+
+
+def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: float,
+              tube_mm: float, where: str, register_rotation: bool = True,
+              progress: ProgressFn | None = None) -> TubeFit:
+    """Tubes as still discs of the known radius; ``n_tubes=None`` counts them."""
+    n = len(secs)
+    c_ref = wall.ref
+    r_med = wall.radius_px
+    if 2 * tube_r >= 0.9 * r_med or (n_tubes == 0):
+        return TubeFit(ref=[], radius_px=tube_r, per_slice=np.zeros((n, 0, 2)), rotations=np.zeros(n),
+                       scores=[], coverage=[], candidates=[], counted="given" if n_tubes == 0 else "none fit")
+    if n < MIN_SECTIONS:
+        raise ScanError(f"{where}: tubes are found as what stays still from section to section; "
+                        f"{n} section(s) are too few (at least {MIN_SECTIONS})")
+    sc = 2 if tube_r >= 20 else 1
+    shifts = wall.centres - np.array(c_ref)
+    change, _ = change_map(secs.images, shifts=shifts, scale=sc)
+    want = 8 if n_tubes is None else n_tubes
+    cands, _base = still_discs(change, c_ref, r_med, tube_r, want + 6, scale=sc)
+    scores = [c.score for c in cands]
+    strong = [c for c in cands if c.score >= TUBE_SCORE_MIN]
+    listing = ", ".join(f"{v:.2f}" for v in scores[:(want + 1)])
+    if n_tubes is None:
+        # a tube is a clear still disc: at least 0.6 of the best one's score
+        chosen = [c for c in strong if c.score >= 0.6 * strong[0].score] if strong else []
+        counted = f"counted: {len(chosen)}"
+    else:
+        if len(strong) < n_tubes:
+            raise ScanError(
+                f"{where}: expected {n_tubes} tube(s) of {tube_mm:g} mm, found {len(strong)} "
+                f"(still-disc scores of the best places {listing}; a tube scores >= "
+                f"{TUBE_SCORE_MIN:g}); check --tubes / --tube-mm")
+        extra = [c for c in strong[n_tubes:] if c.score >= 0.8 * strong[n_tubes - 1].score] \
+            if n_tubes else strong
+        if extra:
+            strong = strong[:n_tubes] + extra
+            raise ScanError(
+                f"{where}: expected {n_tubes} tube(s) of {tube_mm:g} mm, found {len(strong)} "
+                f"still discs of that size (scores {', '.join(f'{c.score:.2f}' for c in strong)}); "
+                f"check --tubes")
+        chosen = strong[:n_tubes]
+        counted = "given"
+    nt = len(chosen)
+    per = np.full((n, nt, 2), np.nan)
+    cover = np.zeros((n, nt))
+    for i, cd in enumerate(chosen):
+        per[:, i], cover[:, i] = _follow_tube(secs, wall, cd.cy, cd.cx, tube_r)
+    rotations = np.zeros(n)
+    tubes_ref = [(c.cy, c.cx) for c in chosen]
+    if nt:
+        ref_ang = np.array([math.atan2(ty - c_ref[0], tx - c_ref[1]) for ty, tx in tubes_ref])
+        for k in range(n):
+            for i in range(nt):
+                if not np.isfinite(per[k, i, 0]):
+                    wall.flags[k].append(f"tube{i + 1}-fit")
+            if register_rotation:
+                ok = np.isfinite(per[k, :, 0])
+                if ok.any():
+                    ang = np.arctan2(per[k, ok, 0] - wall.centres[k, 0], per[k, ok, 1] - wall.centres[k, 1])
+                    d = _wrap(ang - ref_ang[ok])
+                    rotations[k] = float(math.atan2(np.sin(d).mean(), np.cos(d).mean()))
+        if register_rotation:
+            rotations = _wrap(rotations - np.median(rotations))
+            for k in range(n):
+                if abs(rotations[k]) > math.radians(10):
+                    wall.flags[k].append("rotation")
+        cons = []
+        for i in range(nt):
+            pts = []
+            for k in range(n):
+                if not np.isfinite(per[k, i, 0]):
+                    continue
+                vy, vx = per[k, i, 0] - wall.centres[k, 0], per[k, i, 1] - wall.centres[k, 1]
+                c, s_ = math.cos(-rotations[k]), math.sin(-rotations[k])
+                pts.append((c_ref[0] + s_ * vx + c * vy, c_ref[1] + c * vx - s_ * vy))
+            cons.append(tuple(np.median(np.array(pts), axis=0)) if pts else tubes_ref[i])
+        tubes_ref = [(float(a), float(b)) for a, b in cons]
+    if progress is not None:
+        progress("tubes", n, n)
+    return TubeFit(ref=tubes_ref, radius_px=tube_r, per_slice=per, rotations=rotations,
+                   scores=[c.score for c in chosen], coverage=[float(v) for v in cover.mean(axis=0)],
+                   candidates=scores, counted=counted)
+
+
+def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The tube at ``(cy, cx)`` (registered frame) on every section, by template matching.
+
+    A tube looks the same on every section (hollow ring, rod or hole), so its
+    template is the mean of the wall-registered patches; each section's patch
+    is matched to it (squared difference over the tube's disc and a pixel
+    beyond, sub-pixel by a parabola) within a few pixels of where the wall
+    registration puts it. Returns the centres (NaN where the match is poor)
+    and a match quality per section (the share of the template's variance
+    the match leaves unexplained, as ``1 - residual / variance``).
+    """
+    n = len(secs)
+    h, w = secs.shape
+    half = int(math.ceil(tube_r + 2))
+    search = 5
+    pos = np.full((n, 2), np.nan)
+    qual = np.zeros(n)
+    yy, xx = np.mgrid[-half:half + 1, -half:half + 1]
+    disc = (np.hypot(yy, xx) <= tube_r + 1.0).astype(np.float32)
+    for _ in range(3):
+        tmpl = _mean_patch(secs, wall, cy, cx, half + search)
+        # a tube is round: the template matches itself turned half a turn about the tube's
+        # centre, so the best match of the turned copy is twice the centre's offset
+        rot = np.ascontiguousarray(tmpl[::-1, ::-1][search:-search, search:-search])
+        m = disc if tmpl.ndim == 2 else np.repeat(disc[:, :, None], tmpl.shape[2], axis=2)
+        res = cv2.matchTemplate(np.ascontiguousarray(tmpl), rot, cv2.TM_SQDIFF, mask=m)
+        dy, dx = _subpixel_min(res)
+        ey, ex = 0.5 * (dy - search), 0.5 * (dx - search)
+        cy, cx = cy + ey, cx + ex
+        if math.hypot(ey, ex) < 0.05:
+            break
+    tmpl = _mean_patch(secs, wall, cy, cx, half)
+    mask = disc
+    t3 = tmpl.reshape(tmpl.shape[0], tmpl.shape[1], -1)
+    var = float(((t3 - t3[mask > 0].mean(axis=0)) ** 2)[mask > 0].sum())
+    if tmpl.ndim == 3:
+        mask = np.repeat(mask[:, :, None], tmpl.shape[2], axis=2)
+    for k in range(n):
+        sy, sx = cy - wall.ref[0] + wall.centres[k, 0], cx - wall.ref[1] + wall.centres[k, 1]
+        y0, x0 = int(round(sy)) - half - search, int(round(sx)) - half - search
+        y1, x1 = y0 + 2 * (half + search) + 1, x0 + 2 * (half + search) + 1
+        if y0 < 0 or x0 < 0 or y1 > h or x1 > w:
+            continue
+        win = np.ascontiguousarray(secs.images[k][y0:y1, x0:x1].astype(np.float32))
+        res = cv2.matchTemplate(win, tmpl, cv2.TM_SQDIFF, mask=mask)
+        yj, xi = _subpixel_min(res)
+        j, i = int(round(yj)), int(round(xi))
+        if j in (0, res.shape[0] - 1) or i in (0, res.shape[1] - 1):
+            continue  # the best match at the search's edge: lost
+        qual[k] = max(0.0, 1.0 - float(res[j, i]) / max(var, 1e-9))
+        fy, fx, j, i = yj - j, xi - i, j, i
+        # where the template's centre pixel lands: the tube's place on this section (up to
+        # the template's own offset, the same on every section)
+        pos[k] = (y0 + j + fy + half, x0 + i + fx + half)
+    return pos, qual
+
+
+def _mean_patch(secs: Sections, wall: WallFit, cy: float, cx: float, half: int) -> np.ndarray:
+    """Median over the sections of the patch about ``(cy, cx)`` (registered frame), float32."""
+    patches = []
+    for k in range(len(secs)):
+        sy, sx = cy - wall.ref[0] + wall.centres[k, 0], cx - wall.ref[1] + wall.centres[k, 1]
+        m = np.float32([[1, 0, sx - half], [0, 1, sy - half]])
+        patches.append(cv2.warpAffine(secs.images[k].astype(np.float32), m, (2 * half + 1, 2 * half + 1),
+                                      flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                      borderMode=cv2.BORDER_REPLICATE))
+    return np.median(np.stack(patches), axis=0).astype(np.float32)
+
+
+def _subpixel_min(res: np.ndarray) -> tuple[float, float]:
+    """Position of the minimum of a match surface, refined by a parabola on each axis."""
+    j, i = np.unravel_index(int(np.argmin(res)), res.shape)
+    best = float(res[j, i])
+    fy = fx = 0.0
+    if 0 < j < res.shape[0] - 1:
+        den = res[j - 1, i] - 2 * best + res[j + 1, i]
+        fy = float(np.clip(0.5 * (res[j - 1, i] - res[j + 1, i]) / den, -0.5, 0.5)) if den > 0 else 0.0
+    if 0 < i < res.shape[1] - 1:
+        den = res[j, i - 1] - 2 * best + res[j, i + 1]
+        fx = float(np.clip(0.5 * (res[j, i - 1] - res[j, i + 1]) / den, -0.5, 0.5)) if den > 0 else 0.0
+    return j + fy, i + fx
+
+
+def geometry_record(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: float,
+                    column_mm: float, tube_mm: float) -> dict[str, Any]:
+    """The fitted geometry as a JSON-ready record (pixels of each section and mm)."""
+    px = pixel_mm
+    return {
+        "format": GEOMETRY_FORMAT,
+        "image_shape": list(secs.shape), "pixel_mm": px, "column_mm": column_mm, "tube_mm": tube_mm,
+        "wall": {"radius_px": wall.radius_px, "centre_px": list(wall.ref),
+                 "centre_mm": [(wall.ref[0] + 0.5) * px, (wall.ref[1] + 0.5) * px],
+                 "method": wall.method},
+        "tubes": [{"cy_px": ty, "cx_px": tx, "y_mm": (ty + 0.5) * px, "x_mm": (tx + 0.5) * px,
+                   "r_px": tubes.radius_px} for ty, tx in tubes.ref],
+        "frame": "tubes in the registered frame: the wall centre at wall.centre_px, the median "
+                 "section's rotation; each section's own wall and tubes under slices",
+        "slices": [{"file": secs.names[k], "number": int(secs.numbers[k]),
+                    "wall": {"cy_px": float(wall.centres[k, 0]), "cx_px": float(wall.centres[k, 1]),
+                             "r_px": wall.radius_px},
+                    "rotation_deg": math.degrees(float(tubes.rotations[k])),
+                    "tubes_px": [[float(v) for v in p] if np.isfinite(p[0]) else None
+                                 for p in tubes.per_slice[k]]}
+                   for k in range(len(secs))],
+    }
+
+
+def read_geometry(path: str | os.PathLike, secs: Sections, *, column_mm: float, tube_mm: float
+                  ) -> tuple[WallFit, TubeFit]:
+    """A geometry record (as written into the QA folder, possibly corrected by hand).
+
+    Each section's wall centre and rotation and the wall radius are taken as
+    they are; the pixel size follows from the radius and ``column_mm``; the
+    tubes are the record's centres in the registered frame. Raises
+    :class:`ScanError` naming the file for anything that does not fit the stack.
+    """
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ScanError(f"{path}: no such geometry file") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ScanError(f"{path}: not a readable geometry JSON ({exc})") from None
+    try:
+        if data.get("format") != GEOMETRY_FORMAT:
+            raise ScanError(f"{path}: not a bedscan geometry record (format {data.get('format')!r})")
+        if list(data["image_shape"]) != list(secs.shape):
+            raise ScanError(f"{path}: written for images of {data['image_shape'][1]}x"
+                            f"{data['image_shape'][0]} px, the sections are {secs.shape[1]}x{secs.shape[0]}")
+        sl = data["slices"]
+        if len(sl) != len(secs):
+            raise ScanError(f"{path}: has {len(sl)} section(s), the stack {len(secs)}")
+        r = float(data["wall"]["radius_px"])
+        centres = np.array([[float(s["wall"]["cy_px"]), float(s["wall"]["cx_px"])] for s in sl])
+        rot = np.radians(np.array([float(s.get("rotation_deg", 0.0)) for s in sl]))
+        ref = tuple(float(v) for v in data["wall"]["centre_px"])
+        tubes = [(float(t["cy_px"]), float(t["cx_px"])) for t in data.get("tubes", [])]
+    except ScanError:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        raise ScanError(f"{path}: geometry record is missing or has a bad field ({exc})") from None
+    if not (np.all(np.isfinite(centres)) and math.isfinite(r) and r > 0):
+        raise ScanError(f"{path}: wall radius and centres must be finite and positive")
+    n = len(secs)
+    fits = [CircleFit(cy=float(c[0]), cx=float(c[1]), r=r, rms_px=0.0, support=1.0, n_points=0)
+            for c in centres]
+    wall = WallFit(fits=fits, free_r=np.full(n, r), radius_px=r, radius_mad_px=0.0, centres=centres,
+                   ref=(float(ref[0]), float(ref[1])), flags=[[] for _ in range(n)],
+                   method=f"given ({path.name})", smooth_px=0.0,
+                   quality={"support_median": None, "rms_px_median": None, "radius_mad_px": 0.0,
+                            "band_roughness": None})
+    tube_r = tube_mm / 2.0 / (column_mm / (2.0 * r))
+    per = np.full((n, len(tubes), 2), np.nan)
+    tf = TubeFit(ref=tubes, radius_px=tube_r, per_slice=per, rotations=_wrap(rot), scores=[],
+                 coverage=[], candidates=[], counted=f"given ({path.name})")
+    return wall, tf
