@@ -220,9 +220,19 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
                         f"{n} section(s) are too few (at least {MIN_SECTIONS})")
     sc = 2 if tube_r >= 20 else 1
     shifts = wall.centres - np.array(c_ref)
-    change, _ = change_map(secs.images, shifts=shifts, scale=sc)
+    change, mean = change_map(secs.images, shifts=shifts, scale=sc)
     want = 8 if n_tubes is None else n_tubes
     cands, _base = still_discs(change, c_ref, r_med, tube_r, want + 6, scale=sc)
+    # a tube also has an edge all round at its radius on the registered mean image (where it
+    # is sharp); a patch of resin that happens to stay still has none
+    edged = []
+    for cd in cands:
+        f = refine_edge_circle(mean, (cd.cy + 0.5) / sc - 0.5, (cd.cx + 0.5) / sc - 0.5, tube_r / sc,
+                               inner_px=3.0, outer_px=3.0, radius=tube_r / sc, pick="strongest",
+                               n_angles=120, passes=2, smooth_px=1.0)
+        if f is not None and f.support >= 0.6 and f.rms_px <= 1.0:
+            edged.append(cd)
+    cands = edged
     scores = [c.score for c in cands]
     strong = [c for c in cands if c.score >= TUBE_SCORE_MIN]
     listing = ", ".join(f"{v:.2f}" for v in scores[:(want + 1)])
@@ -340,9 +350,15 @@ def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: fl
             continue  # the best match at the search's edge: lost
         qual[k] = max(0.0, 1.0 - float(res[j, i]) / max(var, 1e-9))
         fy, fx, j, i = yj - j, xi - i, j, i
-        # where the template's centre pixel lands: the tube's place on this section (up to
-        # the template's own offset, the same on every section)
-        pos[k] = (y0 + j + fy + half, x0 + i + fx + half)
+        # where the template's centre pixel lands: the tube's place on this section; then to
+        # a fraction of a pixel on the tube's outer edge where that edge is clear
+        py, px = y0 + j + fy + half, x0 + i + fx + half
+        f = refine_edge_circle(secs.images[k], py, px, tube_r, inner_px=2.0, outer_px=2.0,
+                               radius=tube_r, pick="strongest", n_angles=180, passes=1,
+                               smooth_px=1.0)
+        if f is not None and f.support >= 0.7 and f.rms_px <= 0.8 and math.hypot(f.cy - py, f.cx - px) <= 1.0:
+            py, px = f.cy, f.cx
+        pos[k] = (py, px)
     return pos, qual
 
 

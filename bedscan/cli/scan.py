@@ -17,35 +17,63 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     "and write a measured bed TIFF (and optionally a QA folder).")
     p.add_argument("sections", metavar="SECTIONS",
                    help="folder of section images (PNG/JPEG/TIFF/BMP, numbered) or a multi-page TIFF")
-    p.add_argument("--out", required=True, metavar="BED.tif", help="bed file to write")
+    p.add_argument("--out", metavar="BED.tif", help="bed file to write (needed without --preview)")
     p.add_argument("--particle-mm", type=float, required=True, metavar="D",
                    help="pellet diameter dp (mm)")
     p.add_argument("--column-mm", type=float, default=80.0, help="column inner diameter (default 80)")
     p.add_argument("--slice-mm", type=float, default=1.0, help="section spacing (default 1)")
-    p.add_argument("--tubes", type=int, default=0, metavar="N", help="internal tubes (default 0)")
+    p.add_argument("--tubes", type=_tubes, default=0, metavar="N|auto",
+                   help="internal tubes (default 0); auto counts them and says how many")
     p.add_argument("--tube-mm", type=float, default=8.0, help="tube outer diameter (default 8)")
     p.add_argument("--threshold", type=float, default=None, metavar="T",
                    help="manual threshold on the illumination-corrected grey image (0..1); "
                         "default automatic per slice")
-    p.add_argument("--solid", choices=("bright", "dark"), default="bright",
-                   help="pellets are the bright (default) or the dark phase")
+    p.add_argument("--solid", choices=("auto", "bright", "dark"), default="auto",
+                   help="pellets are the bright or the dark phase; auto (default) decides from "
+                        "the stack and says so")
+    p.add_argument("--geometry", metavar="FIT.json", default=None,
+                   help="use this geometry record (geometry.json of a QA folder, corrected by "
+                        "hand if need be) instead of fitting the wall and tubes")
+    p.add_argument("--preview", metavar="DIR", default=None,
+                   help="only fit the wall and tubes on a few sections and draw them into DIR "
+                        "(preview_NNN.png, preview.json); no bed is written")
     p.add_argument("--qa", metavar="DIR", default=None,
-                   help="write overlays, montage, slices.csv and qa.json here")
+                   help="write overlays, montage, slices.csv, qa.json (with the confidence) "
+                        "and geometry.json here")
     p.add_argument("--qa-delta", type=float, default=0.05,
                    help="threshold sensitivity step, share of the phase contrast (default 0.05)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(run=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    from bedscan import scan
+def _tubes(text: str) -> int | str:
+    if text == "auto":
+        return "auto"
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number or auto, got {text!r}") from None
+    return value
 
+
+def run(args: argparse.Namespace) -> int:
+    from bedscan import preview, scan
+
+    if args.preview is not None:
+        rec = preview(args.sections, args.preview, column_mm=args.column_mm, n_tubes=args.tubes,
+                      tube_mm=args.tube_mm, geometry=args.geometry)
+        print(f"{args.preview}: wall radius {rec['wall']['radius_px']:.2f} px "
+              f"({rec['pixel_mm']:.5f} mm/px), {len(rec['tubes'])} tube(s) on "
+              f"{len(rec['slices'])} section(s); overlays {', '.join(rec['files'])}")
+        return 0
+    if args.out is None:
+        raise BedError(f"{args.sections}: --out BED.tif is needed (or --preview DIR)")
     out = require_parent_folder(args.out, BedError)
     with stage_progress("scan", args.quiet) as progress:
         bed = scan(args.sections, particle_mm=args.particle_mm, column_mm=args.column_mm,
                    slice_mm=args.slice_mm, n_tubes=args.tubes, tube_mm=args.tube_mm,
-                   threshold=args.threshold, solid=args.solid, qa_dir=args.qa,
-                   qa_delta=args.qa_delta, progress=progress)
+                   threshold=args.threshold, solid=args.solid, geometry=args.geometry,
+                   qa_dir=args.qa, qa_delta=args.qa_delta, progress=progress)
     write_bed(out, bed)
     prov = bed.provenance
     flagged = sum(1 for s in prov["slices"] if s["flags"])
@@ -55,5 +83,8 @@ def run(args: argparse.Namespace) -> int:
         bulk = "n/a (too few slices for the end exclusions)"
     print(f"{out}: {bed.shape[0]} slices of {bed.shape[2]}x{bed.shape[1]} px, "
           f"{prov['pixel_mm']:.5f} mm/px, {len(bed.inserts_mm)} tube(s), bulk voidage {bulk}, "
-          f"{flagged} flagged slice(s)" + (f"; QA in {args.qa}" if args.qa else ""))
+          f"{flagged} flagged slice(s), pellets {prov['solid']['pellets']} "
+          f"({prov['solid']['decided']}), confidence {prov['confidence']['level']}"
+          + (f" ({'; '.join(prov['confidence']['reasons'])})" if prov['confidence']['reasons'] else "")
+          + (f"; QA in {args.qa}" if args.qa else ""))
     return 0
