@@ -96,7 +96,7 @@ def _photograph(solid, inside, r, tube, rng):
 def stack(tmp_path_factory):
     rng = np.random.default_rng(7)
     folder = tmp_path_factory.mktemp("independent")
-    n_sections, step = 6, 4.0
+    n_sections, step = 10, 3.0
     parts = _particles(rng, n_sections * step)
     truth = []
     for k in range(n_sections):
