@@ -16,8 +16,8 @@ from ._io import atomic_path, read_bed, read_bed_header, write_bed, write_bed_st
 from ._reference import Reference, data_dir, load_reference, percent_error
 from ._report import (BedSummary, Comparison, CompareError, GroupErrors, GroupSummary, RadialFeature,
                       compare_beds, tube_band_dp, tube_peak, wall_minimum)
-from ._voidage import (BulkVoidage, RadialVoidage, SliceVoidage, bed_metrics, bulk_voidage,
-                       free_surface_mm, radial_voidage, slice_voidage)
+from ._voidage import (PAPER_WINDOW_MM, BulkVoidage, RadialVoidage, SliceVoidage, bed_metrics,
+                       bulk_voidage, free_surface_mm, radial_voidage, slice_voidage)
 from ._validate import ValidationError, ValidationResult, run_validation, write_validation
 
 __all__ = [
@@ -25,7 +25,7 @@ __all__ = [
     "PARTICLE_COLUMNS", "read_bed", "read_bed_header", "write_bed", "write_bed_streaming",
     "atomic_path",
     "SliceVoidage", "BulkVoidage", "RadialVoidage", "slice_voidage", "bulk_voidage",
-    "radial_voidage", "free_surface_mm", "bed_metrics",
+    "radial_voidage", "free_surface_mm", "bed_metrics", "PAPER_WINDOW_MM",
     "Reference", "load_reference", "percent_error", "data_dir",
     "dixon_1988_spheres", "dixon_1988_cylinders", "benyahia_oneill_2005_spheres",
     "benyahia_oneill_2005_cylinders", "de_klerk_2003_spheres", "mueller_1992_spheres",

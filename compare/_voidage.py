@@ -198,8 +198,14 @@ def free_surface_mm(bed: Bed, solid_fraction: np.ndarray | None = None) -> tuple
     return (k + 1) * dz, "detected"
 
 
+PAPER_WINDOW_MM = 50.0
+"""The seed paper's measurement window: 50 consecutive sections of 1 mm
+from the base of a bed about 60 mm tall (``bulk_voidage(window_mm=...)``)."""
+
+
 def bulk_voidage(bed: Bed, *, bottom_exclude_dp: float = 1.0, top_exclude_dp: float = 1.0,
-                 surface_mm: float | None = None) -> BulkVoidage:
+                 surface_mm: float | None = None,
+                 window_mm: float | None = None) -> BulkVoidage:
     """Bulk voidage with the bed ends excluded.
 
     Parameters
@@ -210,6 +216,12 @@ def bulk_voidage(bed: Bed, *, bottom_exclude_dp: float = 1.0, top_exclude_dp: fl
         free surface ``H`` (default one ``dp`` each).
     surface_mm : float, optional
         Use this ``H`` instead of detecting it (:func:`free_surface_mm`).
+    window_mm : float, optional
+        Measure only the window from the floor to ``window_mm`` (the paper
+        sliced 50 mm, :data:`PAPER_WINDOW_MM`, of a bed about 60 mm tall):
+        the top of the measured stack is ``min(H, window_mm)`` and the top
+        exclusion is taken below it, so a sliced bed and a simulated one
+        taller than the window lose the same lengths at both ends.
 
     Returns
     -------
@@ -228,11 +240,15 @@ def bulk_voidage(bed: Bed, *, bottom_exclude_dp: float = 1.0, top_exclude_dp: fl
     """
     if bottom_exclude_dp < 0 or top_exclude_dp < 0:
         raise BedError(f"exclusions must be >= 0 dp, got {bottom_exclude_dp}, {top_exclude_dp}")
+    if window_mm is not None and not (math.isfinite(window_mm) and window_mm > 0):
+        raise BedError(f"window_mm must be a positive number of mm, got {window_mm!r}")
     sv = slice_voidage(bed)
     if surface_mm is None:
         surface, rule = free_surface_mm(bed, sv.solid_fraction)
     else:
         surface, rule = float(surface_mm), "given"
+    if window_mm is not None and window_mm < surface:
+        surface, rule = float(window_mm), f"window {window_mm:g} mm (bed surface {surface:.4g} mm)"
     dp = bed.particle_diameter_mm
     lo = bottom_exclude_dp * dp
     hi = surface - top_exclude_dp * dp
@@ -367,14 +383,20 @@ def radial_voidage(bed: Bed, n_rings: int = 50, *,
 
 
 def bed_metrics(bed: Bed, n_rings: int = 50, *,
-                radial_slices: Literal["bulk", "all"] = "bulk") -> dict[str, Any]:
+                radial_slices: Literal["bulk", "all"] = "bulk",
+                window_mm: float | None = None) -> dict[str, Any]:
     """Every metric of a bed as one JSON-ready dict.
 
     Keys: ``bulk_voidage`` (float), ``bulk`` (the :class:`BulkVoidage`
     fields), ``radial`` and ``slice`` (their arrays), ``bed`` (geometry).
+    ``window_mm``: the measurement window of :func:`bulk_voidage` (bulk
+    voidage and the bulk radial profile).
     """
-    bulk = bulk_voidage(bed)
-    radial = radial_voidage(bed, n_rings, slices=radial_slices)
+    bulk = bulk_voidage(bed, window_mm=window_mm)
+    if radial_slices == "bulk":
+        radial = radial_voidage(bed, n_rings, slices="bulk", window_mm=window_mm)
+    else:
+        radial = radial_voidage(bed, n_rings, slices=radial_slices)
     sl = slice_voidage(bed)
     return {
         "bulk_voidage": bulk.voidage,

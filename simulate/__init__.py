@@ -12,7 +12,8 @@ from ._mesh_shapes import (SHAPE_FACTORIES, MeshShape, ShapeFileError, mesh_occu
 from ._pack import SETTLING_CRITERION, CheckpointError, Progress, pack
 from ._shapes import Cylinder, Shape, Sphere, TemplateShape, voxelise
 from ._spec import (
-    ALGORITHMS, BedSpec, ColumnSpec, DigiCGPSpec, LatticeSpec, MotionSpec, ParticleSpec,
+    ALGORITHMS, PROTOCOLS, BedSpec, ColumnSpec, DigiCGPSpec, FrictionSpec, LatticeSpec,
+    MotionSpec, ParticleSpec,
     PourSpec, RunSpec, SettleSpec, SpecError, SpecWarning, TapSpec, TubeSpec, load_spec,
     spec_from_dict, spec_to_dict, spec_with,
 )
@@ -21,7 +22,7 @@ __all__ = [
     "pack", "Progress", "CheckpointError", "SETTLING_CRITERION",
     "load_spec", "spec_from_dict", "spec_to_dict", "spec_with", "SpecError", "SpecWarning",
     "BedSpec", "ColumnSpec", "TubeSpec", "ParticleSpec", "LatticeSpec", "PourSpec",
-    "SettleSpec", "MotionSpec", "DigiCGPSpec", "TapSpec", "RunSpec", "ALGORITHMS",
+    "SettleSpec", "MotionSpec", "DigiCGPSpec", "TapSpec", "RunSpec", "FrictionSpec", "ALGORITHMS", "PROTOCOLS",
     "Shape", "Sphere", "Cylinder", "TemplateShape", "voxelise",
     "run_ensemble", "repeat_seeds", "sweep_points", "write_ensemble", "EnsembleResult",
     "RepeatResult", "EnsembleError",

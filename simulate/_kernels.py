@@ -31,6 +31,7 @@ from numba import njit
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
+from ._friction import FREE, HELD, support_state
 from ._jit import JIT_FLAGS
 
 XPAD = 64
@@ -49,18 +50,19 @@ SPHERE, CYLINDER, TEMPLATE = 0, 1, 2
 ST_ATTEMPTS, ST_TRANS_TESTED, ST_TRANS_ACCEPTED, ST_UP_ACCEPTED = 0, 1, 2, 3
 ST_ROT_TESTED, ST_ROT_ACCEPTED, ST_BLOCKED, ST_GUIDED = 4, 5, 6, 7
 ST_POURED, ST_POUR_FAILED, ST_CAPPED, ST_SWEEPS, ST_UP_REJECTED = 8, 9, 10, 11, 12
-ST_CONTACTS, ST_BATCHES = 13, 14
-N_STATS = 16
+ST_CONTACTS, ST_BATCHES, ST_FRICTION = 13, 14, 15
+ST_TAPS, ST_TAP_LIFTED, ST_TAP_WEDGED = 16, 17, 18
+N_STATS = 20
 STAT_NAMES = (
     "attempts", "translations_tested", "translations_accepted", "upward_moves_accepted",
     "rotations_tested", "rotations_accepted", "translations_blocked", "guided_steps",
     "pellets_poured", "pour_failures", "batches_capped", "sweeps", "upward_moves_rejected",
-    "contact_pairs", "batches", "unused")
+    "contact_pairs", "batches", "friction_holds", "taps", "tap_lifts", "tap_wedged", "unused")
 
 # params vector
 P_H, P_REBOUND, P_ROT, P_THETA, P_THETA_CGP, P_K, P_NDIRS, P_ALGO, P_GUIDED = range(9)
-P_TAP_REBOUND, P_MAX_SWEEPS, P_K_REST, P_ROT_CGP = 9, 10, 11, 12
-N_PARAMS = 13
+P_TAP_REBOUND, P_MAX_SWEEPS, P_K_REST, P_ROT_CGP, P_MU = 9, 10, 11, 12, 13
+N_PARAMS = 14
 
 U1 = np.uint64(1)
 
@@ -643,15 +645,18 @@ def _store_contacts(p, fv, force, torque, guide, n_guided, stats):
 
 
 @njit(**JIT_FLAGS)
-def _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, rebound, params, dirs,
-             kind, sparams, template, scratch, sbox, qnew, fv, s, stats):
+def _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, held, rebound, params,
+             dirs, kind, sparams, template, scratch, sbox, qnew, fv, s, stats):
     """One step of particle ``p``: a DigiPac random trial move, or a DigiCGP
     guided step (with probability ``params[P_ROT_CGP]`` a rotation about the
     stored torque, then a translation along the stored force). Returns the number of trial moves made (1 or
     2), which is what the settling counter and ``stats`` count as attempts.
+    With friction (``params[P_MU] > 0``) a held pellet neither slides nor
+    rolls (:mod:`simulate._friction`).
     """
     h = params[P_H]
     cgp = params[P_ALGO] > 0.5
+    mu = params[P_MU]
     if cgp and guide[p] > 0:
         stats[ST_GUIDED] += 1
         guide[p] -= 1
@@ -660,9 +665,12 @@ def _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, rebound, p
         tn = math.sqrt(tx * tx + ty * ty + tz * tz)
         if tn > 1e-9 and uniform(s) < params[P_ROT_CGP]:
             moves += 1
-            _try_rotate(grid, rows, rbox, anchor, quat, p, tx / tn, ty / tn, tz / tn,
-                        uniform(s) * params[P_THETA_CGP], kind, sparams, template, h,
-                        scratch, sbox, qnew, stats)
+            angle = uniform(s) * params[P_THETA_CGP]
+            if mu > 0.0 and held[p] >= HELD:
+                stats[ST_FRICTION] += 1
+            else:
+                _try_rotate(grid, rows, rbox, anchor, quat, p, tx / tn, ty / tn, tz / tn,
+                            angle, kind, sparams, template, h, scratch, sbox, qnew, stats)
         fx, fy, fz = force[p, 0], force[p, 1], force[p, 2]
         fm = max(abs(fx), max(abs(fy), abs(fz)))
         if fm <= 1e-12:
@@ -684,27 +692,74 @@ def _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, rebound, p
         stats[ST_ATTEMPTS] += moves
         for k in range(7):
             fv[k] = 0.0
-        if _translate(grid, rows, rbox, anchor, p, ddz, ddy, ddx, rebound, True, fv, s,
-                      stats) == 0:
+        if mu > 0.0 and held[p] >= HELD and ddz <= 0:
+            ddz, ddy, ddx = -1, 0, 0
+            stats[ST_FRICTION] += 1
+        moved = _translate(grid, rows, rbox, anchor, p, ddz, ddy, ddx, rebound, True, fv, s,
+                           stats)
+        if moved == 0:
             _store_contacts(p, fv, force, torque, guide, int(params[P_GUIDED]), stats)
+        if mu > 0.0:
+            _update_hold(grid, rows, rbox, anchor, p, ddz, ddy, ddx, moved, True, mu, held, fv)
         return moves
     stats[ST_ATTEMPTS] += 1
     if uniform(s) < params[P_ROT]:
+        if mu > 0.0 and held[p] >= HELD:
+            stats[ST_FRICTION] += 1
+            return 1
         _random_rotation(grid, rows, rbox, anchor, quat, p, params[P_THETA], kind, sparams,
                          template, h, scratch, sbox, qnew, s, stats)
         return 1
     k = randint(s, int(params[P_NDIRS]))
-    if cgp:
+    dz, dy, dx = dirs[k, 0], dirs[k, 1], dirs[k, 2]
+    if mu > 0.0 and held[p] >= HELD and dz <= 0:
+        dz, dy, dx = -1, 0, 0
+        stats[ST_FRICTION] += 1
+    collect = cgp or (mu > 0.0 and dz == -1 and dy == 0 and dx == 0)
+    if collect:
         for j in range(7):
             fv[j] = 0.0
-    if _translate(grid, rows, rbox, anchor, p, dirs[k, 0], dirs[k, 1], dirs[k, 2], rebound,
-                  cgp, fv, s, stats) == 0 and cgp:
+    moved = _translate(grid, rows, rbox, anchor, p, dz, dy, dx, rebound, collect, fv, s, stats)
+    if moved == 0 and cgp:
         _store_contacts(p, fv, force, torque, guide, int(params[P_GUIDED]), stats)
+    if mu > 0.0:
+        _update_hold(grid, rows, rbox, anchor, p, dz, dy, dx, moved, collect, mu, held, fv)
     return 1
 
 
 @njit(**JIT_FLAGS)
-def run_sweeps(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, active,
+def refresh_hold(grid, rows, rbox, anchor, p, mu, held, fv):
+    """Friction: test pellet ``p``'s straight-down move, collecting its
+    contacts into ``fv`` (overwritten), and store its support state
+    (:func:`simulate._friction.support_state`) in ``held[p]``."""
+    for k in range(7):
+        fv[k] = 0.0
+    if _test_translate(grid, rows[p], rbox[p], anchor[p, 0], anchor[p, 1], anchor[p, 2],
+                       -1, 0, 0, True, fv):
+        held[p] = FREE
+    else:
+        held[p] = support_state(fv[0], fv[1], fv[2], fv[6], mu)
+    return held[p]
+
+
+@njit(**JIT_FLAGS)
+def _update_hold(grid, rows, rbox, anchor, p, dz, dy, dx, moved, collected, mu, held, fv):
+    """Friction bookkeeping after translation attempt ``(dz, dy, dx)`` of
+    pellet ``p`` (``moved`` as :func:`_translate` returns it): an accepted
+    move releases the pellet; a blocked move with a downward component
+    classifies its support (reusing ``fv`` when the move was straight down
+    and its contacts were collected)."""
+    if moved == 1:
+        held[p] = FREE
+    elif moved == 0 and dz < 0:
+        if collected and dy == 0 and dx == 0:
+            held[p] = support_state(fv[0], fv[1], fv[2], fv[6], mu)
+        else:
+            refresh_hold(grid, rows, rbox, anchor, p, mu, held, fv)
+
+
+@njit(**JIT_FLAGS)
+def run_sweeps(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, held, active,
                n_active, check_from, rng, stats, params, dirs, kind, sparams, template,
                max_sweeps, mode):
     """Run up to ``max_sweeps`` sweeps (one step per active particle each).
@@ -722,14 +777,14 @@ def run_sweeps(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque
     sbox = np.zeros(4, np.int64)
     qnew = np.zeros(4)
     fv = np.zeros(7)
-    return _sweep_loop(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, active,
-                       n_active, check_from, rng, stats, params, dirs, kind, sparams, template,
-                       max_sweeps, mode, scratch, sbox, qnew, fv)
+    return _sweep_loop(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, held,
+                       active, n_active, check_from, rng, stats, params, dirs, kind, sparams,
+                       template, max_sweeps, mode, scratch, sbox, qnew, fv)
 
 
 @njit(**JIT_FLAGS)
-def _sweep_loop(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, active,
-                n_active, check_from, rng, stats, params, dirs, kind, sparams, template,
+def _sweep_loop(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, held,
+                active, n_active, check_from, rng, stats, params, dirs, kind, sparams, template,
                 max_sweeps, mode, scratch, sbox, qnew, fv):
     """The loop of :func:`run_sweeps`, on borrowed arrays (see :func:`_borrow`):
     every array here is held by the caller for the whole call."""
@@ -741,7 +796,7 @@ def _sweep_loop(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torqu
                                         _borrow(params), _borrow(dirs))
     sparams, template, scratch, sbox = (_borrow(sparams), _borrow(template), _borrow(scratch),
                                         _borrow(sbox))
-    qnew, fv = _borrow(qnew), _borrow(fv)
+    qnew, fv, held = _borrow(qnew), _borrow(fv), _borrow(held)
     K = int(params[P_K]) if mode == 0 else int(params[P_K_REST])
     if mode == 0:
         rebound = params[P_REBOUND]
@@ -753,9 +808,9 @@ def _sweep_loop(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torqu
     while done < max_sweeps:
         for j in range(n_active):
             p = active[j]
-            moves = _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, rebound,
-                             params, dirs, kind, sparams, template, scratch, sbox, qnew, fv,
-                             rng, stats)
+            moves = _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, held,
+                             rebound, params, dirs, kind, sparams, template, scratch, sbox,
+                             qnew, fv, rng, stats)
             if anchor[p, 0] < zmin[p]:
                 zmin[p] = anchor[p, 0]
                 count[p] = 0

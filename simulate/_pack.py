@@ -26,6 +26,7 @@ import pandas as pd
 from compare import INSERT, OUTSIDE, SOLID, Bed, BedscanError, atomic_path
 
 from . import _kernels as K
+from . import _tapping
 from ._shapes import box_size
 from ._spec import ALGORITHMS, BedSpec, SpecError, spec_to_dict
 
@@ -44,14 +45,14 @@ SETTLING_CRITERION = (
     "cross-section, top of the highest pellet voxel) reaches fill_height_mm")
 """The settling rule, as stored in every simulated bed's provenance."""
 
-_POUR, _SETTLE, _TAP, _RESETTLE, _DONE, _REST = 0, 1, 2, 3, 4, 5
-_STAGE_NAMES = ("pouring", "settling", "tapping", "settling after tap", "done",
-                "coming to rest")
+_POUR, _SETTLE, _TAP, _RESETTLE, _DONE, _REST, _JOLT, _JOLT_REST = 0, 1, 2, 3, 4, 5, 6, 7
+_STAGE_NAMES = ("pouring", "settling", "agitating", "settling after agitation", "done",
+                "coming to rest", "tapping", "settling after a tap")
 _C_N, _C_NACTIVE, _C_STAGE, _C_SWEEPS, _C_TAPLEFT, _C_BATCH, _C_REASON, _C_CHECK = range(8)
 _REASONS = ("running", "fill height reached", "domain full", "pour failed")
 _CHUNK_SWEEPS = 64
 _STATE_KEYS = ("grid", "rows", "rbox", "anchor", "quat", "zmin", "count", "guide", "force",
-               "torque", "active", "rng", "stats", "ctrl")
+               "torque", "held", "active", "rng", "stats", "ctrl")
 
 
 class CheckpointError(BedscanError):
@@ -134,6 +135,8 @@ class _Run:
         p[K.P_MAX_SWEEPS] = spec.settle.max_sweeps_per_batch
         p[K.P_K_REST] = self.K_rest
         p[K.P_ROT_CGP] = spec.digicgp.rotation_probability
+        p[K.P_MU] = spec.friction.mu
+        self.taps = spec.tap.taps if spec.pour.protocol == "handful-tapped" else 0
         self.params = p
         self.dirs = _directions()
         self.sparams = self.shape.params()
@@ -150,6 +153,7 @@ class _Run:
             "guide": np.zeros(N, np.int64),
             "force": np.zeros((N, 3), np.float64),
             "torque": np.zeros((N, 3), np.float64),
+            "held": np.zeros(N, np.int64),
             "active": np.zeros(N, np.int64),
             "rng": np.array(seed_words, np.uint64),
             "stats": np.zeros(K.N_STATS, np.int64),
@@ -222,7 +226,7 @@ class _Run:
         st = self.st
         return K.run_sweeps(
             st["grid"], st["rows"], st["rbox"], st["anchor"], st["quat"], st["zmin"],
-            st["count"], st["guide"], st["force"], st["torque"], st["active"],
+            st["count"], st["guide"], st["force"], st["torque"], st["held"], st["active"],
             int(st["ctrl"][_C_NACTIVE]), int(st["ctrl"][_C_CHECK]), st["rng"], st["stats"],
             self.params, self.dirs,
             self.shape.kind, self.sparams, self.template, max_sweeps, mode)
@@ -247,15 +251,24 @@ class _Run:
                     self._restart()
                     ctrl[_C_STAGE] = _REST
                 else:
-                    ctrl[_C_STAGE] = _POUR
+                    self._after_rest()
                 ctrl[_C_SWEEPS] = 0
-        elif stage == _REST:
+        elif stage in (_REST, _JOLT_REST):
             cap = self.spec.settle.max_sweeps_per_batch
             todo = min(_CHUNK_SWEEPS, cap - int(ctrl[_C_SWEEPS]))
             done, settled = self.sweep(2, todo)
             ctrl[_C_SWEEPS] += done
             if settled or ctrl[_C_SWEEPS] >= cap:
-                ctrl[_C_STAGE], ctrl[_C_SWEEPS] = _POUR, 0
+                ctrl[_C_SWEEPS] = 0
+                if stage == _JOLT_REST:
+                    ctrl[_C_TAPLEFT] -= 1
+                    ctrl[_C_STAGE] = _JOLT if ctrl[_C_TAPLEFT] > 0 else _POUR
+                else:
+                    self._after_rest()
+        elif stage == _JOLT:
+            self.tap_lift()
+            self._restart()
+            ctrl[_C_STAGE], ctrl[_C_SWEEPS] = _JOLT_REST, 0
         elif stage == _TAP:
             todo = min(_CHUNK_SWEEPS, int(ctrl[_C_TAPLEFT]))
             done, _ = self.sweep(1, todo)
@@ -263,6 +276,31 @@ class _Run:
             if ctrl[_C_TAPLEFT] <= 0:
                 self._restart()
                 ctrl[_C_STAGE], ctrl[_C_SWEEPS] = _RESETTLE, 0
+
+    def _after_rest(self) -> None:
+        """The handful has come to rest: tap it (protocol ``handful-tapped``)
+        or pour the next."""
+        ctrl = self.st["ctrl"]
+        if self.taps > 0:
+            ctrl[_C_STAGE], ctrl[_C_TAPLEFT] = _JOLT, self.taps
+        else:
+            ctrl[_C_STAGE] = _POUR
+
+    def tap_lift(self) -> int:
+        """The lift of one tap (:mod:`simulate._tapping`): every active pellet,
+        highest first, rises by ``amplitude * exp(-depth / decay)`` voxels
+        (depth of its top below the mean surface) unless it is wedged."""
+        st, tap = self.st, self.spec.tap
+        act = st["active"][:int(st["ctrl"][_C_NACTIVE])]
+        tops = st["anchor"][act, 0] + st["rbox"][act, 1] + 1
+        vpd = self.spec.lattice.voxels_per_dp
+        depth_dp = np.maximum(self.surface_vox() - tops, 0.0) / vpd
+        lift = np.floor(tap.amplitude_dp * vpd * np.exp(-depth_dp / tap.decay_dp) + 0.5)
+        order = np.argsort(-tops, kind="stable")
+        return int(_tapping.tap_lift(st["grid"], st["rows"], st["rbox"], st["anchor"],
+                                     st["held"], np.ascontiguousarray(act[order]),
+                                     lift[order].astype(np.int64), self.spec.friction.mu,
+                                     st["stats"]))
 
     def _restart(self) -> None:
         """Reset the settling counters of the active pellets."""
@@ -272,13 +310,13 @@ class _Run:
     # -- checkpoints ----------------------------------------------------------------
     def meta(self, seed: Any) -> dict[str, Any]:
         return {"spec": spec_to_dict(self.spec), "algorithm": self.algorithm, "seed": seed,
-                "format": "simulate-checkpoint/1"}
+                "format": "simulate-checkpoint/2"}
 
     def save(self, path: Path, meta: dict[str, Any]) -> None:
         n = max(int(self.st["ctrl"][_C_N]), 1)
         arrays = {k: v for k, v in self.st.items()}
         for k in ("rows", "rbox", "anchor", "quat", "zmin", "count", "guide", "force", "torque",
-                  "active"):
+                  "held", "active"):
             arrays[k] = arrays[k][:n]
         with atomic_path(path, suffix=".npz") as tmp:
             with open(tmp, "wb") as fh:

@@ -8,12 +8,14 @@ unknown keys are errors)::
     [[tubes]]   radial_mm, angle_deg, diameter_mm     (one table per tube)
     [particle]  shape = "cylinder" | "sphere", diameter_mm, length_mm
     [lattice]   voxels_per_dp
-    [pour]      mode = "surface" | "top", batch_size, handful_mm3, layer_dp, tries, drop
+    [pour]      protocol = "poured" | "handful-tapped", mode = "surface" | "top", batch_size,
+                handful_mm3, layer_dp, tries, drop
     [settle]    k_per_voxels_per_dp, rest_k_per_voxels_per_dp, active_depth_dp, watch,
                 max_sweeps_per_batch
     [motion]    rebound_probability, rotation_probability, rotation_cap_voxels, directions
     [digicgp]   guided_steps, rotation_cap_voxels, rotation_probability
-    [tap]       sweeps, rebound_probability
+    [tap]       taps, amplitude_dp, decay_dp, sweeps, rebound_probability
+    [friction]  mu
     [run]       algorithm, seed, repeats, checkpoint_every_s
 
 Tube positions are polar about the column axis: ``radial_mm`` from the axis,
@@ -38,11 +40,17 @@ from ._shapes import Cylinder, Shape, Sphere
 __all__ = [
     "SpecError", "SpecWarning", "BedSpec", "ColumnSpec", "TubeSpec", "ParticleSpec",
     "LatticeSpec", "PourSpec", "SettleSpec", "MotionSpec", "DigiCGPSpec", "TapSpec", "RunSpec",
-    "load_spec", "spec_from_dict", "spec_to_dict", "spec_with", "ALGORITHMS",
+    "FrictionSpec", "PROTOCOLS", "load_spec", "spec_from_dict", "spec_to_dict", "spec_with", "ALGORITHMS",
 ]
 
 ALGORITHMS = ("digipac", "digicgp")
 """Packing algorithms :func:`simulate.pack` knows."""
+
+PROTOCOLS = ("poured", "handful-tapped")
+"""Filling protocols (``pour.protocol``): ``poured``, handfuls poured and
+settled; ``handful-tapped``, the seed paper's experiment ("introduced a
+handful at a time, followed by gentle tapping"): each handful is settled,
+then tapped ``tap.taps`` times."""
 
 
 class SpecError(BedscanError):
@@ -122,8 +130,10 @@ class PourSpec:
     (default 10 ml: 20 pellets of 8.6 mm, 85 of 5.3 mm; the same handful for
     every bed). With ``drop`` a poured pellet falls straight down until its
     first contact before its random walk starts (free fall is not a random
-    walk)."""
+    walk). ``protocol`` is one of :data:`PROTOCOLS`: with ``"handful-tapped"``
+    every handful, once at rest, is tapped (``[tap]``)."""
 
+    protocol: str = "poured"
     mode: str = "surface"
     batch_size: int = 0
     handful_mm3: float = 10000.0
@@ -186,12 +196,35 @@ class DigiCGPSpec:
 
 @dataclass(frozen=True)
 class TapSpec:
-    """Gentle tapping after each batch has settled: ``sweeps`` sweeps in
-    which upward moves are accepted with ``rebound_probability``, then the
-    batch settles again (``sweeps = 0``: no tapping)."""
+    """Tapping. Protocol ``handful-tapped`` (``pour.protocol``): after each
+    handful has come to rest, ``taps`` taps; one tap lifts every active
+    pellet that is not wedged straight up by ``amplitude_dp *
+    exp(-depth / decay_dp)`` particle diameters (depth of its top below the
+    mean surface, in dp; up to its first contact, highest pellets first),
+    then the active pellets come to rest again with no upward moves
+    (:mod:`simulate._tapping`). ``sweeps`` (any protocol) is a different,
+    older agitation: ``sweeps`` sweeps in which upward moves are accepted
+    with ``rebound_probability``, then the batch settles again (0: none)."""
 
+    taps: int = 4
+    amplitude_dp: float = 0.25
+    decay_dp: float = 0.5
     sweeps: int = 0
     rebound_probability: float = 0.5
+
+
+@dataclass(frozen=True)
+class FrictionSpec:
+    """Contact friction (both algorithms): Coulomb coefficient ``mu`` of the
+    friction-cone rule of :mod:`simulate._friction`: a pellet whose
+    straight-down supports carry it within the cone ``|F_h| <= mu F_z``
+    neither slides nor rolls (its sideways and downward-sideways moves and
+    its rotations are refused) until a move lifts it or its support goes;
+    under tapping a pellet on steep opposing contacts (``tan(theta) >=
+    1 / mu``) is wedged and stays. ``mu = 0`` (default): no friction, the
+    paper's DigiPac and DigiCGP exactly."""
+
+    mu: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -222,6 +255,7 @@ class BedSpec:
     motion: MotionSpec = field(default_factory=MotionSpec)
     digicgp: DigiCGPSpec = field(default_factory=DigiCGPSpec)
     tap: TapSpec = field(default_factory=TapSpec)
+    friction: FrictionSpec = field(default_factory=FrictionSpec)
     run: RunSpec = field(default_factory=RunSpec)
     source: str = field(default="<spec>", compare=False)
 
@@ -238,7 +272,7 @@ class BedSpec:
 _SECTIONS: dict[str, type] = {
     "column": ColumnSpec, "particle": ParticleSpec, "lattice": LatticeSpec,
     "pour": PourSpec, "settle": SettleSpec, "motion": MotionSpec, "digicgp": DigiCGPSpec,
-    "tap": TapSpec, "run": RunSpec,
+    "tap": TapSpec, "friction": FrictionSpec, "run": RunSpec,
 }
 _REQUIRED = {("column", "diameter_mm"), ("column", "fill_height_mm"),
              ("particle", "diameter_mm")}
@@ -499,6 +533,8 @@ def _validated(spec: BedSpec) -> BedSpec:
                 raise _err(w, f"tubes[{i}]", dataclasses.asdict(t), f"overlaps tubes[{j}]")
         yx.append((y, x, rt))
     pour = spec.pour
+    if pour.protocol not in PROTOCOLS:
+        raise _err(w, "pour.protocol", pour.protocol, f"must be one of {', '.join(PROTOCOLS)}")
     if pour.mode not in ("surface", "top"):
         raise _err(w, "pour.mode", pour.mode, "must be 'surface' or 'top'")
     if pour.batch_size < 0:
@@ -531,6 +567,13 @@ def _validated(spec: BedSpec) -> BedSpec:
     if spec.tap.sweeps < 0:
         raise _err(w, "tap.sweeps", spec.tap.sweeps, "must be >= 0")
     prob("tap.rebound_probability", spec.tap.rebound_probability)
+    if spec.tap.taps < 0:
+        raise _err(w, "tap.taps", spec.tap.taps, "must be >= 0")
+    if not spec.tap.amplitude_dp >= 0:
+        raise _err(w, "tap.amplitude_dp", spec.tap.amplitude_dp, "must be >= 0")
+    positive("tap.decay_dp", spec.tap.decay_dp)
+    if not spec.friction.mu >= 0:
+        raise _err(w, "friction.mu", spec.friction.mu, "must be >= 0")
     if spec.run.algorithm not in ALGORITHMS:
         raise _err(w, "run.algorithm", spec.run.algorithm, f"must be one of {ALGORITHMS}")
     if spec.run.seed < 0:
