@@ -4,8 +4,8 @@
 >>> bed = pack(load_spec("data/beds/TA1.toml"), algorithm="digicgp", rng=1)  # doctest: +SKIP
 """
 
-from ._ensemble import (EnsembleError, EnsembleResult, RepeatResult, repeat_seeds, run_ensemble,
-                        sweep_points, write_ensemble)
+from ._ensemble import (EnsembleError, EnsembleResult, RepeatResult, executor, repeat_seeds,
+                        run_ensemble, sweep_points, write_ensemble)
 from ._mesh_shapes import (SHAPE_FACTORIES, MeshShape, ShapeFileError, mesh_occupancy, mesh_shape,
                            raschig_ring, raschig_ring_mesh, template_shape, trilobe,
                            trilobe_area_mm2, trilobe_mesh)
@@ -24,7 +24,7 @@ __all__ = [
     "BedSpec", "ColumnSpec", "TubeSpec", "ParticleSpec", "LatticeSpec", "PourSpec",
     "SettleSpec", "MotionSpec", "DigiCGPSpec", "TapSpec", "RunSpec", "FrictionSpec", "ALGORITHMS", "PROTOCOLS",
     "Shape", "Sphere", "Cylinder", "TemplateShape", "voxelise",
-    "run_ensemble", "repeat_seeds", "sweep_points", "write_ensemble", "EnsembleResult",
+    "run_ensemble", "executor", "repeat_seeds", "sweep_points", "write_ensemble", "EnsembleResult",
     "RepeatResult", "EnsembleError",
     "MeshShape", "ShapeFileError", "SHAPE_FACTORIES", "mesh_occupancy", "mesh_shape",
     "template_shape", "raschig_ring", "raschig_ring_mesh", "trilobe", "trilobe_mesh",

@@ -1,0 +1,128 @@
+"""Calibration: response surfaces and the fit on synthetic evaluations with a
+known answer, leave-one-out, arguments, and one small real run end to end."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bedscan.workflows.calibrate import (CalibrationError, Parameter, Target, calibrate,
+                                         design_points, fit, parse_parameter, write_calibration)
+from simulate import spec_from_dict
+
+SPEC = spec_from_dict({"column": {"diameter_mm": 16.0, "fill_height_mm": 11.0},
+                       "particle": {"shape": "sphere", "diameter_mm": 4.0},
+                       "lattice": {"voxels_per_dp": 8}})
+
+
+def _synthetic(targets, params, levels, law, noise=0.0, repeats=2, seed=0):
+    """Evaluations drawn from ``law(name, values)`` plus a per-repeat offset and noise."""
+    gen = np.random.default_rng(seed)
+    offsets = gen.normal(0.0, 0.01, repeats)
+    offsets -= offsets.mean()          # the measured value is the mean over seeds
+    rows = []
+    for t in targets:
+        for i, pt in enumerate(design_points(params, levels)):
+            for r in range(repeats):
+                rows.append({"target": t.name, "point": i, "repeat": r, **pt,
+                             "bulk": law(t.name, pt) + offsets[r] + gen.normal(0.0, noise)})
+    return pd.DataFrame(rows)
+
+
+def test_parse_parameter_and_its_errors():
+    assert parse_parameter("tap.amplitude_dp=0.1:0.6") == Parameter("tap.amplitude_dp", 0.1, 0.6)
+    for bad in ("mu", "mu=1", "mu=a:b", "mu=0.3:0.1", "=0:1"):
+        with pytest.raises(CalibrationError, match="--param"):
+            parse_parameter(bad)
+
+
+def test_design_is_full_factorial_with_ends():
+    pts = design_points([Parameter("a", 0, 1), Parameter("b", 10, 20)], 3)
+    assert len(pts) == 9
+    assert {(p["a"], p["b"]) for p in pts} == {(a, b) for a in (0, .5, 1) for b in (10, 15, 20)}
+
+
+def test_fit_recovers_a_known_optimum_despite_repeat_offsets():
+    # voidage rises linearly with mu, differently per bed; the measured values are
+    # what mu = 0.12 gives: the fit must find 0.12, and common repeat offsets
+    # (common random numbers) must not move it
+    params = [Parameter("friction.mu", 0.0, 0.3)]
+    slopes = {"A": 0.2, "B": 0.1, "C": 0.15}
+    base = {"A": 0.36, "B": 0.38, "C": 0.40}
+
+    def law(name, pt):
+        return base[name] + slopes[name] * pt["friction.mu"]
+
+    targets = [Target(n, SPEC, law(n, {"friction.mu": 0.12})) for n in slopes]
+    ev = _synthetic(targets, params, 3, law, noise=0.0)
+    f = fit(ev, targets, params, levels=3, bootstrap=20)
+    assert f.values["friction.mu"] == pytest.approx(0.12, abs=1e-6)
+    assert f.sd["friction.mu"] < 1e-4                      # no noise: no uncertainty
+    for n in slopes:
+        assert f.predicted[n] == pytest.approx(law(n, {"friction.mu": 0.12}), abs=1e-6)
+    # with noise the uncertainty is positive and covers the truth
+    ev2 = _synthetic(targets, params, 3, law, noise=0.002, repeats=3, seed=4)
+    f2 = fit(ev2, targets, params, levels=3, bootstrap=100)
+    assert 0 < f2.sd["friction.mu"] < 0.05
+    assert abs(f2.values["friction.mu"] - 0.12) < 4 * f2.sd["friction.mu"] + 0.005
+
+
+def test_conflicting_beds_give_the_least_squares_compromise_and_a_bound_flag():
+    # bed A wants mu = 0.05, bed B wants mu = 0.25, equal slopes and levels: the
+    # relative-error least squares lands between them; a bed wanting mu < 0
+    # pins the fit to the bound, flagged
+    params = [Parameter("friction.mu", 0.0, 0.3)]
+
+    def law(name, pt):
+        return 0.40 + 0.2 * pt["friction.mu"]
+
+    a = Target("A", SPEC, law("A", {"friction.mu": 0.05}))
+    b = Target("B", SPEC, law("B", {"friction.mu": 0.25}))
+    ev = _synthetic([a, b], params, 3, law)
+    f = fit(ev, [a, b], params, levels=3, bootstrap=10)
+    assert 0.05 < f.values["friction.mu"] < 0.25
+    low = Target("L", SPEC, 0.39)                          # below mu = 0
+    ev = _synthetic([low], params, 3, law)
+    f = fit(ev, [low], params, levels=3, bootstrap=10)
+    assert f.values["friction.mu"] == pytest.approx(0.0, abs=1e-6)
+    assert f.at_bound["friction.mu"]
+
+
+def test_calibrate_end_to_end_with_leave_one_out_and_cache(tmp_path):
+    # two small sphere beds; a 2-level
+    # design of real packings with one repeat, cached, then refitted from the
+    # cache without packing again
+    other = SPEC.replace(column=SPEC.column.__class__(18.0, 11.0))
+    params = [Parameter("friction.mu", 0.0, 0.3)]
+    targets = [Target("small", SPEC, 0.55), Target("wide", other, 0.55)]
+    seen = []
+    res = calibrate(targets, params, levels=2, repeats=1, seed=2, leave_one_out=True,
+                    algorithm="digipac", cache=tmp_path / "cache", bootstrap=10,
+                    on_result=seen.append)
+    assert len(seen) == 4 and not res.evaluations["cached"].any()
+    # friction loosens these beds: bulk rises with mu on both
+    for name in ("small", "wide"):
+        e = res.evaluations[res.evaluations["target"] == name].sort_values("friction.mu")
+        assert e["bulk"].iloc[1] > e["bulk"].iloc[0]
+    loo = res.leave_one_out
+    assert list(loo["left_out"]) == ["small", "wide"]
+    assert np.isfinite(loo["predicted"]).all()
+    files = write_calibration(res, tmp_path / "out")
+    doc = json.loads(files["calibration"].read_text())
+    assert doc["fit"]["fitted_on"] == ["small", "wide"]
+    assert doc["provenance"]["seeds"] and doc["provenance"]["window_mm"] == 50.0
+    again = calibrate(targets, params, levels=2, repeats=1, seed=2, algorithm="digipac",
+                      cache=tmp_path / "cache", bootstrap=10)
+    assert again.evaluations["cached"].all()
+    assert again.fit.values == res.fit.values
+
+
+def test_calibrate_refuses_bad_arguments():
+    t = Target("A", SPEC, 0.4)
+    with pytest.raises(CalibrationError, match="--leave-one-out needs at least two beds"):
+        calibrate([t], [Parameter("friction.mu", 0, 0.3)], leave_one_out=True)
+    with pytest.raises(CalibrationError, match="no parameter"):
+        calibrate([t], [])
+    with pytest.raises(Exception, match="nonsense"):
+        calibrate([t], [Parameter("nonsense", 0, 1)])
