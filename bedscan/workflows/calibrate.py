@@ -486,7 +486,7 @@ def calibrate(targets: Sequence[Target], params: Sequence[Parameter], *, levels:
                     / t.measured_bulk
             rows.append(row)
         loo = pd.DataFrame(rows)
-    from bedscan._version import __version__ as version
+    from compare import __version__ as version
 
     prov = {"software": "bedscan", "version": version, "algorithm": algorithm,
             "params": [dataclasses.asdict(p) for p in params], "levels": levels,
