@@ -56,7 +56,7 @@ from simulate import (BedSpec, executor, load_spec, pack, repeat_seeds, spec_to_
                       spec_with)
 
 __all__ = ["CalibrationError", "Parameter", "Target", "parse_parameter", "table1_target",
-           "scanned_target", "design_points", "evaluate", "fit", "calibrate",
+           "scanned_target", "make_targets", "design_points", "evaluate", "fit", "calibrate",
            "CalibrationResult", "Fit", "write_calibration"]
 
 
@@ -132,6 +132,22 @@ def scanned_target(bed_path: str | os.PathLike, spec_path: str | os.PathLike, *,
                   source=str(bed_path))
 
 
+def make_targets(beds: Sequence[str] = (), measured: Sequence[tuple[str, str]] = (), *,
+                 overrides: Sequence[tuple[str, Any]] = (), window_mm: float | None =
+                 PAPER_WINDOW_MM) -> list[Target]:
+    """Targets from Table 1 bed names and (bed file, spec file) pairs, with the
+    ``overrides`` (dotted name, value) applied to every bed's spec."""
+    targets = [table1_target(n) for n in beds]
+    targets += [scanned_target(b, s, window_mm=window_mm) for b, s in measured]
+    out = []
+    for t in targets:
+        spec = t.spec
+        for name, value in overrides:
+            spec = spec_with(spec, name, value)
+        out.append(dataclasses.replace(t, spec=spec))
+    return out
+
+
 def design_points(params: Sequence[Parameter], levels: int) -> list[dict[str, float]]:
     """Full-factorial design: ``levels`` evenly spaced values per parameter, ends included."""
     if isinstance(levels, bool) or not isinstance(levels, int) or levels < 2:
@@ -171,16 +187,22 @@ def _run(task: _Task) -> dict[str, Any]:
 
 def _spec_at(spec: BedSpec, values: dict[str, float]) -> BedSpec:
     for name, v in values.items():
-        current = _get(spec, name)
-        spec = spec_with(spec, name, int(round(v)) if isinstance(current, int) else v)
+        value: Any = v
+        if isinstance(_get(spec, name), int) and not isinstance(_get(spec, name), bool):
+            value = int(round(v))          # integer parameters (counts) take the nearest integer
+        spec = spec_with(spec, name, value)
     return spec
 
 
 def _get(spec: BedSpec, name: str) -> Any:
-    obj: Any = spec
-    for part in name.split("."):
-        obj = getattr(obj, part)
-    return obj
+    """The current value of a dotted (or bare) spec parameter; None if unknown
+    (then :func:`simulate.spec_with` names the problem)."""
+    doc = spec_to_dict(spec)
+    if "." in name:
+        section, key = name.split(".", 1)
+        return doc.get(section, {}).get(key) if isinstance(doc.get(section), dict) else None
+    hits = [sec[name] for sec in doc.values() if isinstance(sec, dict) and name in sec]
+    return hits[0] if len(hits) == 1 else None
 
 
 def evaluate(targets: Sequence[Target], points: Sequence[dict[str, float]], *,

@@ -1,0 +1,71 @@
+"""bedscan calibrate: bad arguments give one line and exit 2 with nothing written;
+a scanned bed file and its spec calibrate end to end."""
+
+import json
+
+import numpy as np
+import pytest
+
+from bedscan.cli import main
+from compare import Bed, write_bed
+
+SPEC = """name = "tiny"
+[column]
+diameter_mm = 16.0
+fill_height_mm = 11.0
+[particle]
+shape = "sphere"
+diameter_mm = 4.0
+[lattice]
+voxels_per_dp = 8
+"""
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--beds", "TA9", "--param", "friction.mu=0:0.3"], "--beds 'TA9': not a Table 1 bed"),
+    (["--beds", "TA1", "--param", "friction.mu=0.3"], "--param 'friction.mu=0.3': expected"),
+    (["--beds", "TA1", "--param", "friction.mu=0.3:0"], "LO < HI"),
+    (["--beds", "TA1", "--param", "nonsense=0:1"], "nonsense"),
+    (["--beds", "TA1"], "no parameter to fit"),
+    (["--beds", "TA1", "--param", "friction.mu=0:1", "--leave-one-out"],
+     "--leave-one-out needs at least two beds"),
+    (["--measured", "absent.tif", "--param", "friction.mu=0:1"], "expected BED.tif=SPEC.toml"),
+    (["--beds", "TA1", "--param", "friction.mu=0:1", "--set", "pour.protocol=shaken"],
+     "pour.protocol = 'shaken'"),
+])
+def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, argv, message):
+    out = tmp_path / "out"
+    assert main(["calibrate", *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("bedscan calibrate: error:"), err
+    assert message in err[0]
+    assert not out.exists()
+
+
+def test_scanned_bed_calibrates_end_to_end(tmp_path, capsys):
+    # a "measured" bed drawn by hand: 12 slices of 1 mm, a 16 mm column, a solid
+    # fraction of 45 % in a fixed random pattern (voidage 0.55)
+    n = 64
+    c = (np.arange(n) + 0.5) * 0.25
+    yy, xx = np.meshgrid(c, c, indexing="ij")
+    outside = np.hypot(yy - 8.0, xx - 8.0) > 8.0
+    gen = np.random.default_rng(0)
+    phase = (gen.random((12, n, n)) < 0.45).astype(np.uint8)
+    phase[:, outside] = 2
+    bed = Bed(phase, spacing_mm=(1.0, 0.25, 0.25), axis_yx_mm=(8.0, 8.0), radius_mm=8.0,
+              particle_diameter_mm=4.0, source="measured")
+    write_bed(tmp_path / "scan.tif", bed)
+    (tmp_path / "tiny.toml").write_text(SPEC)
+    out = tmp_path / "out"
+    rc = main(["calibrate", "--measured", f"{tmp_path / 'scan.tif'}={tmp_path / 'tiny.toml'}",
+               "--param", "friction.mu=0:0.4", "--levels", "2", "--repeats", "1",
+               "--algorithm", "digipac", "--bootstrap", "5", "--window-mm", "0",
+               "--out", str(out)])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "fitted on tiny:" in text and "friction.mu = " in text
+    doc = json.loads((out / "calibration.json").read_text())
+    measured = doc["provenance"]["targets"][0]["measured_bulk"]
+    assert measured == pytest.approx(0.55, abs=0.01)
+    assert 0.0 <= doc["fit"]["values"]["friction.mu"] <= 0.4
+    assert (out / "evaluations.csv").read_text().count("\n") == 3     # header + 2 points
