@@ -100,13 +100,26 @@ def _phase_hash(bed: Bed) -> str:
 def summarize_bed(bed: Bed, *, label: str = "", n_rings: int = 50,
                   radial_slices: Literal["bulk", "all"] = "bulk",
                   wall_window_dp: float = WALL_WINDOW_DP, wall_rise: float = WALL_RISE,
-                  tube_margin_dp: float = TUBE_MARGIN_DP) -> BedSummary:
-    """Measure one bed: bulk, radial and slice voidage and the radial features."""
+                  tube_margin_dp: float = TUBE_MARGIN_DP,
+                  window_mm: float | None = None) -> BedSummary:
+    """Measure one bed: bulk, radial and slice voidage and the radial features.
+
+    ``window_mm``: the measurement window from the floor
+    (:func:`compare.bulk_voidage`); the radial profile then accumulates the
+    bulk slices of the window, or (``radial_slices="all"``) every slice
+    below the window's top.
+    """
     if not isinstance(bed, Bed):
         raise TypeError(f"expected a Bed, got {type(bed).__name__}")
     try:
-        bulk = bulk_voidage(bed)
-        radial = radial_voidage(bed, n_rings, slices=radial_slices)
+        bulk = bulk_voidage(bed, window_mm=window_mm)
+        if window_mm is None:
+            radial = radial_voidage(bed, n_rings, slices=radial_slices)
+        elif radial_slices == "bulk":
+            radial = radial_voidage(bed, n_rings, slices="bulk", window_mm=window_mm)
+        else:
+            radial = radial_voidage(bed, n_rings,
+                                    slices=np.flatnonzero(bed.z_mm < bulk.surface_mm))
     except BedscanError as exc:
         raise CompareError(f"{label or bed.source}: {exc}") from None
     sl = slice_voidage(bed)
@@ -423,7 +436,8 @@ def compare_beds(measured: Bed, predicted: Sequence[Bed], *, n_rings: int = 50,
                  radial_slices: Literal["bulk", "all"] = "bulk",
                  labels: Sequence[str] | None = None, measured_label: str = "measured",
                  wall_window_dp: float = WALL_WINDOW_DP, wall_rise: float = WALL_RISE,
-                 tube_margin_dp: float = TUBE_MARGIN_DP) -> Comparison:
+                 tube_margin_dp: float = TUBE_MARGIN_DP,
+                 window_mm: float | None = None) -> Comparison:
     """Compare predicted beds with a measured bed.
 
     Parameters
@@ -446,6 +460,11 @@ def compare_beds(measured: Bed, predicted: Sequence[Bed], *, n_rings: int = 50,
         First-wall-minimum search (:func:`wall_minimum`).
     tube_margin_dp : float, optional
         Widening of the inserts' band for the tube peak (:func:`tube_band_dp`).
+    window_mm : float, optional
+        Measure every bed, measured and predicted alike, over the window from
+        the floor to ``window_mm`` (the seed paper sliced 50 mm of a bed about
+        60 mm tall: :data:`compare.PAPER_WINDOW_MM`), with the same
+        exclusions at both ends; stated in the parameters.
 
     Returns
     -------
@@ -481,7 +500,7 @@ def compare_beds(measured: Bed, predicted: Sequence[Bed], *, n_rings: int = 50,
         raise CompareError(f"radial_slices must be 'bulk' or 'all', got {radial_slices!r}")
     options = {"wall_window_dp": float(wall_window_dp), "wall_rise": float(wall_rise),
                "tube_margin_dp": float(tube_margin_dp)}
-    kw = dict(n_rings=n_rings, radial_slices=radial_slices, **options)
+    kw = dict(n_rings=n_rings, radial_slices=radial_slices, window_mm=window_mm, **options)
     m = summarize_bed(measured, label=measured_label, **kw)
     summaries = [summarize_bed(b, label=lab, **kw) for b, lab in zip(predicted, labels)]
     by_source: dict[str, list[BedSummary]] = {}
@@ -493,6 +512,10 @@ def compare_beds(measured: Bed, predicted: Sequence[Bed], *, n_rings: int = 50,
     parameters = {
         "n_rings": int(n_rings), "radial_slices": radial_slices,
         "bulk_exclusions_dp": {"bottom": 1.0, "top": 1.0},
+        "window_mm": window_mm,
+        "window": ("whole bed below its free surface" if window_mm is None else
+                   f"from the floor to {window_mm:g} mm (or the free surface if lower), "
+                   f"measured and predicted alike"),
         "wall_minimum": {"window_dp": options["wall_window_dp"], "rise": options["wall_rise"],
                          "rule": "running minimum from the wall until the voidage rises by more "
                                  "than 'rise' above it"},

@@ -36,6 +36,7 @@ import numpy as np
 
 from ._bed import Bed
 from ._comparison import Comparison, GroupSummary, compare_beds
+from ._differences import bed_differences, best_common_shift, leave_one_out_rows
 from ._correlations import (benyahia_oneill_2005_cylinders, benyahia_oneill_2005_spheres,
                             de_klerk_2003_spheres, dixon_1988_cylinders, dixon_1988_spheres,
                             equivalent_volume_diameter, mueller_1992_bulk, mueller_1992_spheres)
@@ -45,7 +46,7 @@ from ._orientation import N_BINS, NEAR_WALL_DP, PARALLEL_COS, Orientation, orien
 from ._plots import plot_orientation, plot_radial, plot_resolution
 from ._reference import Reference, load_reference, paper_features, percent_error
 from ._version import __version__
-from ._voidage import bulk_voidage
+from ._voidage import PAPER_WINDOW_MM, bulk_voidage
 from ._writers import to_jsonable
 
 __all__ = ["ValidationError", "ValidationResult", "BedValidation", "PlainValidation", "ResolutionPoint",
@@ -58,6 +59,7 @@ CGP_TARGET_PERCENT = 3.0
 WALL_MIN_RANGE_DP = (0.5, 1.0)
 WALL_MIN_MAX_VOIDAGE = 0.30
 TUBE_PEAK_ABOVE_BULK = 0.1
+PLAIN_TOLERANCE = 0.02
 
 CALIBRATION = (
     "Calibrated on TA1 only: the settling defaults settle.k_per_voxels_per_dp = 2, "
@@ -158,10 +160,41 @@ class ValidationResult:
     parameters: dict[str, Any] = field(default_factory=dict)
     orientation_png: bytes | None = None
     resolution_png: bytes | None = None
+    differences: tuple[dict[str, Any], ...] = ()
+    """Bed-to-bed differences (:func:`compare._differences.bed_differences`)."""
+    common_shift: tuple[float, float] | None = None
+    """Best common shift of our DigiCGP and the worst bed error it leaves (%)."""
+    leave_one_out: tuple[dict[str, Any], ...] = ()
+    """Leave-one-out rows of the calibration, judged against the 3 % target."""
+    sensitivity: tuple[dict[str, Any], ...] = ()
+    """DigiCGP bulk voidage of variants of the paper's beds (bed, parameter, value, mean, sd, n)."""
 
     @property
     def targets(self) -> tuple[Target, ...]:
-        return tuple(t for b in self.beds for t in b.targets)
+        out = [t for b in self.beds for t in b.targets]
+        for d in self.differences:
+            if "target" in d:
+                out.append(Target(d["pair"], f"DigiCGP difference {d['target']}", d["passed"],
+                                  f"ours {d['ours']:+.4f} +- {d['ours_se']:.4f}, measured "
+                                  f"{d['measured']:+.4f}, paper's DigiCGP {d['paper_digicgp']:+.4f}"))
+        for pv in self.plain:
+            if "digicgp" not in pv.comparison.sources:
+                continue
+            ours = pv.comparison.group("digicgp").bulk_mean
+            name, value = min(pv.correlations.items(), key=lambda kv: abs(kv[1] - ours))
+            if "Mueller" in name:
+                others = {k: v for k, v in pv.correlations.items() if "Mueller" not in k}
+                name, value = min(others.items(), key=lambda kv: abs(kv[1] - ours))
+            out.append(Target(pv.name, f"DigiCGP within +-{PLAIN_TOLERANCE:g} of the nearer of "
+                                       f"Dixon and Benyahia & O'Neill",
+                              abs(ours - value) <= PLAIN_TOLERANCE,
+                              f"ours {ours:.4f}, {name} {value:.4f} (difference {ours - value:+.4f})"))
+        for r in self.leave_one_out:
+            out.append(Target(r["left_out"], f"leave-one-out DigiCGP bulk error <= "
+                                             f"{CGP_TARGET_PERCENT:g} %", r["passed"],
+                              f"{r['judged_percent_error']:+.2f} % ({r['judged_on']}), fitted on "
+                              f"the other beds"))
+        return tuple(out)
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,13 +251,14 @@ def _targets(name: str, ref: dict[str, Any], cgp: GroupSummary, pac: GroupSummar
 
 
 def _comparison(name: str, by_alg: dict[str, list[Bed]], n_rings: int,
-                radial_slices: Literal["bulk", "all"]) -> Comparison:
+                radial_slices: Literal["bulk", "all"], window_mm: float | None) -> Comparison:
     algs = [a for a in ("digicgp", "digipac") if by_alg.get(a)]
     grid = by_alg[algs[0]][0]
     beds = [b for a in algs for b in by_alg[a]]
     labels = [f"{name}/{a}/repeat{i}" for a in algs for i in range(len(by_alg[a]))]
     return compare_beds(grid, beds, n_rings=n_rings, radial_slices=radial_slices, labels=labels,
-                        measured_label=f"{name} ring grid ({algs[0]} repeat 0)")
+                        measured_label=f"{name} ring grid ({algs[0]} repeat 0)",
+                        window_mm=window_mm)
 
 
 def slices_text(radial_slices: str) -> str:
@@ -247,10 +281,10 @@ def radial_png(name: str, c: Comparison, paper: Sequence[dict[str, Any]]) -> byt
 
 
 def _bed_validation(item: BedRepeats, reference: Reference, n_rings: int,
-                    radial_slices: Literal["bulk", "all"]) -> BedValidation:
+                    radial_slices: Literal["bulk", "all"], window_mm: float | None) -> BedValidation:
     name, by_alg = item.name, item.beds
     ref = {k: to_jsonable(v) for k, v in reference.bed(name).to_dict().items()}
-    c = _comparison(name, by_alg, n_rings, radial_slices)
+    c = _comparison(name, by_alg, n_rings, radial_slices, window_mm)
     paper = paper_features(reference, name)
     orient = {}
     for g in c.groups:
@@ -264,7 +298,9 @@ def _bed_validation(item: BedRepeats, reference: Reference, n_rings: int,
 def _plain_validation(item: BedRepeats, n_rings: int,
                       radial_slices: Literal["bulk", "all"]) -> PlainValidation:
     particle, column = item.spec["particle"], item.spec["column"]
-    c = _comparison(item.name, item.beds, n_rings, radial_slices)
+    # plain tubes are measured whole (below their free surface), as the
+    # correlations describe beds, not the paper's sliced window
+    c = _comparison(item.name, item.beds, n_rings, radial_slices, None)
     dp = particle["diameter_mm"]
     dt = column["diameter_mm"]
     x = c.wall_distance_dp
@@ -299,7 +335,11 @@ def validation_from_beds(beds: Sequence[BedRepeats] = (), plain: Sequence[BedRep
                          resolution: Mapping[float, Sequence[Bed]] | None = None,
                          resolution_voxels_per_dp: float | None = None, n_rings: int = 50,
                          radial_slices: Literal["bulk", "all"] = "all", reference: Reference | None = None,
-                         parameters: Mapping[str, Any] | None = None) -> ValidationResult:
+                         parameters: Mapping[str, Any] | None = None,
+                         window_mm: float | None = PAPER_WINDOW_MM,
+                         leave_one_out: Sequence[Mapping[str, Any]] = (),
+                         sensitivity: Sequence[tuple[str, str, Any, Sequence[Bed]]] = ()
+                         ) -> ValidationResult:
     """Measure and judge packed repeats of the paper's beds, plain tubes and a resolution series.
 
     Parameters
@@ -324,6 +364,15 @@ def validation_from_beds(beds: Sequence[BedRepeats] = (), plain: Sequence[BedRep
     parameters : mapping, optional
         How the beds were made (repeats, seeds, resolution), stored in the
         result's ``parameters`` beside this function's own settings.
+    window_mm : float or None, optional
+        Measurement window of the paper's beds (default the paper's 50 mm
+        of sections from the floor, :data:`PAPER_WINDOW_MM`; None: the
+        whole bed below its free surface); plain tubes are measured whole.
+    leave_one_out : sequence of mapping, optional
+        The ``leave_one_out`` rows of a calibration (``calibration.json``),
+        tabulated and judged against the 3 % target.
+    sensitivity : sequence of (bed, parameter, value, DigiCGP repeats), optional
+        Variants of the paper's beds, measured over the same window.
 
     Returns
     -------
@@ -346,9 +395,11 @@ def validation_from_beds(beds: Sequence[BedRepeats] = (), plain: Sequence[BedRep
         raise ValidationError("a resolution series needs resolution_bed and resolution_voxels_per_dp")
     if not beds and not plain and not resolution:
         raise ValidationError("nothing to validate: no beds, no plain beds, no resolution series")
-    bed_results = tuple(_bed_validation(item, reference, n_rings, radial_slices) for item in beds)
+    bed_results = tuple(_bed_validation(item, reference, n_rings, radial_slices, window_mm)
+                        for item in beds)
     plain_results = tuple(_plain_validation(item, n_rings, radial_slices) for item in plain)
-    points = tuple(ResolutionPoint(float(vpd), tuple(float(bulk_voidage(b).voidage) for b in members))
+    points = tuple(ResolutionPoint(float(vpd), tuple(float(bulk_voidage(b, window_mm=window_mm).voidage)
+                                                     for b in members))
                    for vpd, members in resolution.items())
     if beds:
         default_vpd = float(beds[0].spec["lattice"]["voxels_per_dp"])
@@ -370,8 +421,13 @@ def validation_from_beds(beds: Sequence[BedRepeats] = (), plain: Sequence[BedRep
         "repeats": n_max, "seed_rule": "the seeds stored in each bed's provenance",
         **dict(parameters or {}),
         "version": __version__, "n_rings": n_rings, "radial_slices": radial_slices,
-        "bulk_voidage": "compare.bulk_voidage defaults: 1 dp excluded at the bottom and below the "
-                        "free surface",
+        "bulk_voidage": "compare.bulk_voidage: 1 dp excluded at the bottom and below the top of "
+                        "the measured window",
+        "window_mm": window_mm,
+        "window": ("the paper's beds: whole bed below its free surface" if window_mm is None else
+                   f"the paper's beds: sections from the floor to {window_mm:g} mm (the paper sliced "
+                   f"50 x 1 mm from the base of beds about 60 mm tall), ends excluded alike; plain "
+                   f"tubes: whole bed below its free surface"),
         "percent_error": "100 (ours mean - measured) / measured (Table 1 of the seed paper)",
         "sd": "sample standard deviation (n - 1) over repeats",
         "near_wall_dp": NEAR_WALL_DP, "parallel_cos": PARALLEL_COS, "orientation_bins": N_BINS,
@@ -381,8 +437,25 @@ def validation_from_beds(beds: Sequence[BedRepeats] = (), plain: Sequence[BedRep
                     "tube_peak_above_bulk": TUBE_PEAK_ABOVE_BULK,
                     "evaluated_on": "DigiCGP repeat-mean profile and bulk mean"},
     }
+    ours = {b.name: (b.group("digicgp").bulk_mean, b.group("digicgp").bulk_sd,
+                     b.group("digicgp").n) for b in bed_results if "digicgp" in b.comparison.sources}
+    table1 = {n: reference.table1.loc[n] for n in reference.table1.index}
+    diffs = tuple(bed_differences(ours, table1, CGP_TARGET_PERCENT))
+    shift = (best_common_shift({k: v[0] for k, v in ours.items()},
+                               {k: float(table1[k]["measured"]) for k in ours})
+             if len(ours) >= 2 else None)
+    sens = []
+    for bed_name, pname, value, members in sensitivity:
+        vals = np.array([bulk_voidage(b, window_mm=window_mm).voidage for b in members], float)
+        sens.append({"bed": bed_name, "parameter": pname, "value": to_jsonable(value),
+                     "mean": float(vals.mean()), "sd": float(vals.std(ddof=1)) if len(vals) > 1
+                     else math.nan, "n": int(len(vals)),
+                     "measured": float(reference.table1.loc[bed_name, "measured"])})
     return ValidationResult(
+        sensitivity=tuple(sens),
         beds=bed_results, plain=plain_results, resolution_bed=res_name, resolution=points,
-        default_voxels_per_dp=default_vpd, parameters=params,
+        default_voxels_per_dp=default_vpd, parameters=params, differences=diffs,
+        common_shift=shift, leave_one_out=tuple(leave_one_out_rows(leave_one_out,
+                                                                   CGP_TARGET_PERCENT)),
         orientation_png=plot_orientation(orient_rows) if orient_rows else None,
         resolution_png=res_png)

@@ -153,7 +153,8 @@ def _html(result: ValidationResult) -> str:
         f"<p class='note'>Every bed packed with DigiPac and DigiCGP, {p['repeats']} repeats each (seeds: "
         f"{h.escape(p['seed_rule'])}); every metric computed by <code>compare</code>. Bulk voidage: "
         f"{h.escape(p['bulk_voidage'])}. Radial voidage: {p['n_rings']} rings of equal width, accumulated "
-        f"over {slices_text(p['radial_slices'])}. Written by bedscan {h.escape(str(p['version']))}.</p>",
+        f"over {slices_text(p['radial_slices'])}. Measurement window: {h.escape(str(p.get('window', 'whole bed')))}. "
+        f"Written by bedscan {h.escape(str(p['version']))}.</p>",
         "<h2>Calibration</h2>", f"<p class='note'>{h.escape(CALIBRATION)}</p>",
     ]
     if result.beds:
@@ -171,6 +172,7 @@ def _html(result: ValidationResult) -> str:
                    table_id="targets", caption="Pass/fail targets, evaluated on our DigiCGP repeat-mean "
                                                "bulk voidage and radial profile."),
         ]
+        parts += _differences_html(result)
         ff = features_frame(result)
         frows = []
         for _, r in ff.iterrows():
@@ -259,6 +261,65 @@ def _html(result: ValidationResult) -> str:
     return "\n".join(parts)
 
 
+def _differences_html(result: ValidationResult) -> list[str]:
+    """The bed-to-bed differences and the leave-one-out table."""
+    import html as h
+
+    parts: list[str] = []
+    if result.differences:
+        rows = [[d["pair"], h.escape(d["what"]), f"{d['measured']:+.3f}", f"{d['paper_digicgp']:+.3f}",
+                 f"{d['ours']:+.4f} &plusmn; {d['ours_se']:.4f}", "yes" if d["shift_ok"] else "no"]
+                for d in result.differences]
+        parts += ["<h2>Bed-to-bed differences</h2>",
+                  table(["Pair", "what differs", "measured", "paper DigiCGP", "ours DigiCGP",
+                         "within 3 % after a common shift"], rows, table_id="differences",
+                        caption="Differences of bulk voidage between beds; ours: difference of the "
+                                "repeat means &plusmn; its standard error. A global parameter that "
+                                "moves every bed alike can meet 3 % on both beds of a pair only if "
+                                "|ours &minus; measured| &le; 0.03 (m<sub>a</sub> + m<sub>b</sub>).")]
+        if result.common_shift is not None:
+            s, worst = result.common_shift
+            parts.append(f"<p class='note'>Best common shift of our DigiCGP: {s:+.4f}, which leaves a "
+                         f"worst bed error of {worst:.2f} % (a calibration that shifts all beds alike "
+                         f"cannot do better).</p>")
+    if result.sensitivity:
+        base = {b.name: b.group("digicgp") for b in result.beds if "digicgp" in b.comparison.sources}
+        rows = []
+        for r in result.sensitivity:
+            g = base.get(r["bed"])
+            diff = "&ndash;" if g is None else f"{r['mean'] - g.bulk_mean:+.4f}"
+            rows.append([r["bed"], h.escape(r["parameter"]), h.escape(str(r["value"])),
+                         pm(r["mean"], r["sd"], r["n"], 4), diff,
+                         f"{percent_error(r['mean'], r['measured']):+.2f}"])
+        parts += ["<h2>Sensitivity to what the paper leaves open</h2>",
+                  table(["Bed", "parameter", "value", "ours DigiCGP", "change from the shipped spec",
+                         "% error"], rows, table_id="sensitivity",
+                        caption="DigiCGP bulk voidage with one spec parameter changed (pellet "
+                                "length for L/D, the tube circle radius), same seeds and window.")]
+    if result.leave_one_out:
+        names = [k for k in result.leave_one_out[0] if k.endswith("_sd") and k != "predicted_sd"
+                 and k != "simulated_sd"]
+        params = [k[:-3] for k in names]
+        rows = []
+        for r in result.leave_one_out:
+            cells = [r["left_out"], f"{r['measured']:.3f}"]
+            cells += [f"{r[q]:.4g} &plusmn; {r[q + '_sd']:.2g}" for q in params]
+            cells += [f"{r['predicted']:.4f} &plusmn; {r['predicted_sd']:.4f}",
+                      f"{r['percent_error']:+.2f}"]
+            sim = r.get("simulated")
+            cells += ["&ndash;" if sim is None else f"{sim:.4f} (n = {r.get('simulated_n')})",
+                      "&ndash;" if sim is None else f"{r['simulated_percent_error']:+.2f}"]
+            rows.append(cells)
+        parts += ["<h2>Leave-one-out calibration</h2>",
+                  table(["Left out", "measured", *[h.escape(q) for q in params],
+                         "predicted (surface)", "% error", "packed at the fit", "% error"], rows,
+                        table_id="leave-one-out",
+                        caption="Each bed predicted by parameters fitted on the other beds only "
+                                "(bedscan calibrate --leave-one-out); &plusmn;: uncertainty from "
+                                "simulation noise.")]
+    return parts
+
+
 def _summary(result: ValidationResult) -> dict[str, Any]:
     def group(g: GroupSummary) -> dict[str, Any]:
         return {"n": g.n, "bulk_voidage": [b.bulk.voidage for b in g.beds], "bulk_mean": g.bulk_mean,
@@ -293,6 +354,11 @@ def _summary(result: ValidationResult) -> dict[str, Any]:
                         "bulk_voidage": list(p.bulk)} for p in result.resolution],
             "conclusion": resolution_sentence(result)},
         "targets": [t.to_dict() for t in result.targets],
+        "differences": list(result.differences),
+        "common_shift": None if result.common_shift is None else
+        {"shift": result.common_shift[0], "worst_percent_error": result.common_shift[1]},
+        "leave_one_out": list(result.leave_one_out),
+        "sensitivity": list(result.sensitivity),
         "files": ["validation.html", "table1.csv", "radial.csv", "features.csv", "summary.json"],
     }
 

@@ -12,6 +12,7 @@ from ._common import parse_numbers
 PAPER_BEDS = ("TA1", "TA2", "OA1", "OA2")
 PLAIN_BEDS = ("plain_cylinders", "plain_spheres")
 RESOLUTION_BED = "TA1"
+SENSITIVITY_BEDS = ("TA1", "OA1")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -41,6 +42,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rings", type=int, default=50, help="radial rings (default 50)")
     p.add_argument("--radial-slices", choices=("all", "bulk"), default="all",
                    help="rings over every slice below the free surface (default, the paper) or the bulk slices")
+    p.add_argument("--window-mm", type=float, default=50.0,
+                   help="measure the paper's beds over sections from the floor to this height "
+                        "(default 50: the paper's 50 sections of 1 mm; 0: the whole bed)")
+    p.add_argument("--calibration", metavar="CALIBRATION.json", default=None,
+                   help="a 'bedscan calibrate --leave-one-out' result: its leave-one-out table "
+                        "is reported and judged")
+    p.add_argument("--plain-ratios", default="", metavar="R1,R2,...",
+                   help="with --plain: also plain tubes at these column/pellet diameter ratios D/d")
+    p.add_argument("--sensitivity", action="store_true",
+                   help="DigiCGP of TA1 and OA1 at pellet L/D 1.25 and 1.5 and with the tubes on "
+                        "circles of 11 and 13 mm")
     p.set_defaults(run=run)
 
 
@@ -52,6 +64,7 @@ def _spec(name: str):
 
 def run(args: argparse.Namespace) -> int:
     from bedscan.workflows import run_validation
+    from bedscan.workflows.calibrate import read_leave_one_out
     from compare import write_validation
 
     t0 = time.perf_counter()
@@ -59,6 +72,17 @@ def run(args: argparse.Namespace) -> int:
     beds = [_spec(n.strip()) for n in args.beds.split(",") if n.strip()]
     plain = [_spec(n) for n in PLAIN_BEDS] if args.plain else []
     res_bed = None if args.skip_resolution else _spec(RESOLUTION_BED)
+    ratios = parse_numbers(args.plain_ratios, "--plain-ratios") if args.plain_ratios else []
+    loo = read_leave_one_out(args.calibration) if args.calibration else []
+    sensitivity = []
+    if args.sensitivity:
+        names = {b.name: b for b in beds}
+        for n in SENSITIVITY_BEDS:
+            if n in names:
+                dp = names[n].particle.diameter_mm
+                sensitivity += [(n, "particle.length_mm", round(r * dp, 6)) for r in (1.25, 1.5)]
+                if names[n].tubes:
+                    sensitivity += [(n, "tubes.radial_mm", c) for c in (11.0, 13.0)]
 
     Path(args.out).mkdir(parents=True, exist_ok=True)  # fail before the packing, not after it
 
@@ -68,7 +92,9 @@ def run(args: argparse.Namespace) -> int:
     result = run_validation(beds, plain=plain, repeats=args.repeats, jobs=args.jobs, seed=args.seed,
                             voxels_per_dp=args.voxels_per_dp, resolution_bed=res_bed,
                             resolutions=resolutions, resolution_repeats=args.resolution_repeats,
-                            n_rings=args.rings, radial_slices=args.radial_slices, progress=progress)
+                            n_rings=args.rings, radial_slices=args.radial_slices, progress=progress,
+                            window_mm=args.window_mm if args.window_mm > 0 else None,
+                            plain_ratios=ratios, sensitivity=sensitivity, leave_one_out=loo)
     files = write_validation(result, args.out)
     for b in result.beds:
         cgp, pac = b.group("digicgp"), b.group("digipac")

@@ -13,7 +13,8 @@ fit never steers a simulation optimiser directly. It runs in three steps:
 2. **Response surfaces.** Per bed, the bulk voidage (and, for a bed given
    as a scanned file, every ring of its radial profile) is fitted by least
    squares with a quadratic in the scaled parameters (linear terms only
-   where the design has too few levels) plus one intercept per repeat (the
+   where the design has fewer than 3 levels or leaves no degree of freedom
+   for the noise) plus one intercept per repeat (the
    seed's common offset, which is what common random numbers buy). The
    scatter about the fit is the simulation noise.
 3. **Fit.** :func:`scipy.optimize.least_squares` (bounded trust-region
@@ -57,7 +58,7 @@ from simulate import (BedSpec, executor, load_spec, pack, repeat_seeds, spec_to_
 
 __all__ = ["CalibrationError", "Parameter", "Target", "parse_parameter", "table1_target",
            "scanned_target", "make_targets", "design_points", "evaluate", "fit", "calibrate",
-           "CalibrationResult", "Fit", "write_calibration"]
+           "CalibrationResult", "Fit", "write_calibration", "read_leave_one_out"]
 
 
 class CalibrationError(BedscanError):
@@ -287,9 +288,11 @@ class _Surface:
 
 def _fit_surface(x: np.ndarray, rep: np.ndarray, y: np.ndarray, levels: int) -> _Surface:
     reps = np.unique(rep)
-    quadratic = levels >= 3
-    T = _terms(x, quadratic)
     D = (rep[:, None] == reps[None, :]).astype(float)
+    # quadratic where the design has 3+ levels and leaves a degree of freedom
+    # for the noise; else linear
+    quadratic = levels >= 3 and len(y) > len(reps) + _terms(x[:1], True).shape[1]
+    T = _terms(x, quadratic)
     X = np.hstack([D, T])
     beta, *_ = np.linalg.lstsq(X, y, rcond=None)
     resid = y - X @ beta
@@ -521,6 +524,20 @@ def calibrate(targets: Sequence[Target], params: Sequence[Parameter], *, levels:
                          "spec": spec_to_dict(t.spec)} for t in targets]}
     return CalibrationResult(params=tuple(params), targets=tuple(targets), points=points,
                              evaluations=evals, fit=full, leave_one_out=loo, provenance=prov)
+
+
+def read_leave_one_out(path: str | os.PathLike) -> list[dict[str, Any]]:
+    """The leave-one-out rows of a ``calibration.json``; CalibrationError names
+    the file when it is not one, or has none."""
+    try:
+        doc = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as exc:
+        raise CalibrationError(f"{path}: not a readable calibration file ({exc})") from None
+    rows = doc.get("leave_one_out") if isinstance(doc, dict) else None
+    if not isinstance(rows, list) or not rows:
+        raise CalibrationError(f"{path}: no leave-one-out table (run bedscan calibrate "
+                               f"--leave-one-out)")
+    return rows
 
 
 def write_calibration(result: CalibrationResult, out_dir: str | os.PathLike) -> dict[str, Path]:

@@ -13,10 +13,10 @@ import logging
 import math
 import time
 from dataclasses import dataclass
-from typing import Any, Callable, Literal, Sequence
+from typing import Any, Callable, Literal, Mapping, Sequence
 
-from compare import (Bed, BedRepeats, Reference, ValidationError, ValidationResult, bulk_voidage,
-                     load_reference, validation_from_beds)
+from compare import (PAPER_WINDOW_MM, Bed, BedRepeats, Reference, ValidationError, ValidationResult,
+                     bulk_voidage, load_reference, validation_from_beds)
 from simulate import ALGORITHMS, BedSpec, executor, pack_repeat, spec_to_dict, spec_with
 
 __all__ = ["run_validation"]
@@ -67,7 +67,10 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
                    resolution_bed: BedSpec | None = None, resolutions: Sequence[float] = (8, 12, 16, 24),
                    resolution_repeats: int | None = None, n_rings: int = 50,
                    radial_slices: Literal["bulk", "all"] = "all", reference: Reference | None = None,
-                   progress: Callable[[str], None] | None = None) -> ValidationResult:
+                   progress: Callable[[str], None] | None = None,
+                   window_mm: float | None = PAPER_WINDOW_MM, plain_ratios: Sequence[float] = (),
+                   sensitivity: Sequence[tuple[str, str, Any]] = (),
+                   leave_one_out: Sequence[Mapping[str, Any]] = ()) -> ValidationResult:
     """Pack the paper's beds (and plain tubes, and a resolution series) and measure them.
 
     Parameters
@@ -103,6 +106,19 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
         The paper's values (default :func:`compare.load_reference`).
     progress : callable, optional
         Called with one line per finished repeat.
+    window_mm : float or None, optional
+        Measurement window of the paper's beds (default the paper's 50 mm).
+    plain_ratios : sequence of float, optional
+        Column-to-pellet diameter ratios ``D/d``: each plain bed is also
+        packed in a column of ``D/d`` pellet diameters (named
+        ``NAME_Dd<ratio>``) and compared with the correlations.
+    sensitivity : sequence of (bed, parameter, value), optional
+        DigiCGP-only variants of the paper's beds (a dotted spec parameter
+        and its value, e.g. ``("TA1", "particle.length_mm", 10.75)``;
+        ``"tubes.radial_mm"`` moves every tube to that circle), tabulated
+        against the unchanged bed.
+    leave_one_out : sequence of mapping, optional
+        The leave-one-out rows of a calibration, tabulated and judged.
 
     Returns
     -------
@@ -135,6 +151,25 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
 
     main = [at(s, voxels_per_dp) for s in beds]
     plain_specs = [at(s, voxels_per_dp) for s in plain]
+    for s in list(plain_specs):
+        for ratio in plain_ratios:
+            if not (isinstance(ratio, (int, float)) and math.isfinite(ratio) and ratio > 1):
+                raise ValidationError(f"plain D/d {ratio!r}: expected a number > 1")
+            d = spec_with(s, "column.diameter_mm", float(ratio) * s.particle.diameter_mm)
+            plain_specs.append(spec_with(d, "name", f"{s.name}_Dd{ratio:g}"))
+    by_name = {s.name: s for s in main}
+    variants = []
+    for bed_name, pname, value in sensitivity:
+        if bed_name not in by_name:
+            raise ValidationError(f"sensitivity bed {bed_name!r}: not among the validated beds "
+                                  f"{sorted(by_name)}")
+        if pname == "tubes.radial_mm":      # every tube moved to this circle
+            v = spec_with(by_name[bed_name], "tubes",
+                          [{**spec_to_dict(by_name[bed_name])["tubes"][i], "radial_mm": float(value)}
+                           for i in range(len(by_name[bed_name].tubes))])
+        else:
+            v = spec_with(by_name[bed_name], pname, value)
+        variants.append((bed_name, pname, value, spec_with(v, "name", f"{bed_name}:{pname}={value}")))
     jobs_by_key: dict[_Key, _Job] = {}
     specs_by_key: dict[tuple[str, float], BedSpec] = {}
 
@@ -160,6 +195,8 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
             s = at(resolution_bed, vpd)
             res_specs.append(s)
             add(s, "digicgp", res_n)
+    for *_, v in variants:
+        add(v, "digicgp", repeats)
     log.info("validation: %d packing jobs on %d worker(s)", len(jobs_by_key), jobs)
     packed = _run_jobs(list(jobs_by_key.values()), jobs, progress)
 
@@ -182,4 +219,7 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
         resolution={float(s.lattice.voxels_per_dp): repeats_of(s, res_n, ("digicgp",)).beds["digicgp"]
                     for s in res_specs},
         resolution_voxels_per_dp=None if resolution_bed is None else float(resolution_bed.lattice.voxels_per_dp),
-        n_rings=n_rings, radial_slices=radial_slices, reference=reference, parameters=parameters)
+        n_rings=n_rings, radial_slices=radial_slices, reference=reference, parameters=parameters,
+        window_mm=window_mm, leave_one_out=leave_one_out,
+        sensitivity=[(b, pn, val, repeats_of(v, repeats, ("digicgp",)).beds["digicgp"])
+                     for b, pn, val, v in variants])
