@@ -69,3 +69,14 @@ def test_scanned_bed_calibrates_end_to_end(tmp_path, capsys):
     assert measured == pytest.approx(0.55, abs=0.01)
     assert 0.0 <= doc["fit"]["values"]["friction.mu"] <= 0.4
     assert (out / "evaluations.csv").read_text().count("\n") == 3     # header + 2 points
+
+
+def test_validate_refuses_a_bad_calibration_file_before_packing(tmp_path, capsys):
+    bad = tmp_path / "calibration.json"
+    bad.write_text('{"fit": {}}')
+    out = tmp_path / "out"
+    assert main(["validate", "--out", str(out), "--calibration", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "calibration.json: no leave-one-out table" in err and not out.exists()
+    assert main(["validate", "--out", str(out), "--plain", "--plain-ratios", "5,x"]) == 2
+    assert "--plain-ratios" in capsys.readouterr().err and not out.exists()

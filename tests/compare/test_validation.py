@@ -73,7 +73,13 @@ def test_plain_resolution_and_parameters(result, beds, tmp_path):
     assert doc["parameters"]["n_rings"] == 20 and doc["parameters"]["targets"]["cgp_percent"] == 3.0
     assert len(pd.read_csv(files["radial"])) == 2 * 20
     html = files["html"].read_text()
-    assert html.count(">PASS<") + html.count(">FAIL<") == 5
+    # the bed's five targets and the plain tube's: within 0.02 of the nearer correlation
+    assert html.count(">PASS<") + html.count(">FAIL<") == 6
+    (pt,) = [t for t in result.targets if t.bed == plain.name]
+    ours = plain.comparison.group("digicgp").bulk_mean
+    nearer = min(plain.correlations["Dixon (1988), spheres"],
+                 plain.correlations["Benyahia & O'Neill (2005), spheres"], key=lambda v: abs(v - ours))
+    assert pt.passed == (abs(ours - nearer) <= 0.02)
 
 
 def test_bad_inputs(beds):
