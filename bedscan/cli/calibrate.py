@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
 
 from ._common import parse_set
@@ -56,8 +57,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..workflows.calibrate import (CalibrationError, calibrate, make_targets,
-                                       parse_parameter, write_calibration)
+    from ..workflows.calibrate import (CalibrationError, calibrate, check_parameters,
+                                       make_targets, parse_parameter, write_calibration)
 
     window = args.window_mm if args.window_mm and args.window_mm > 0 else None
     measured = []
@@ -71,6 +72,10 @@ def run(args: argparse.Namespace) -> int:
     params = [parse_parameter(p) for p in args.param]
     if args.verify and not args.leave_one_out:
         raise CalibrationError("--verify needs --leave-one-out")
+    if not params:
+        raise CalibrationError("no parameter to fit (--param NAME=LO:HI)")
+    check_parameters(targets, params)
+    Path(args.out).mkdir(parents=True, exist_ok=True)   # fail before the packing, not after it
 
     def report(row: dict[str, Any]) -> None:
         values = " ".join(f"{p.name}={row[p.name]:g}" for p in params)

@@ -57,7 +57,7 @@ from simulate import (BedSpec, executor, load_spec, pack, repeat_seeds, spec_to_
                       spec_with)
 
 __all__ = ["CalibrationError", "Parameter", "Target", "parse_parameter", "table1_target",
-           "scanned_target", "make_targets", "design_points", "evaluate", "fit", "calibrate",
+           "scanned_target", "make_targets", "check_parameters", "design_points", "evaluate", "fit", "calibrate",
            "CalibrationResult", "Fit", "write_calibration", "read_leave_one_out"]
 
 
@@ -147,6 +147,15 @@ def make_targets(beds: Sequence[str] = (), measured: Sequence[tuple[str, str]] =
             spec = spec_with(spec, name, value)
         out.append(dataclasses.replace(t, spec=spec))
     return out
+
+
+def check_parameters(targets: Sequence[Target], params: Sequence[Parameter]) -> None:
+    """Raise :class:`simulate.SpecError` (naming the spec, parameter and value)
+    unless both ends of every range give a valid spec for every bed."""
+    for p in params:
+        for t in targets:
+            _spec_at(t.spec, {p.name: p.lo})
+            _spec_at(t.spec, {p.name: p.hi})
 
 
 def design_points(params: Sequence[Parameter], levels: int) -> list[dict[str, float]]:
@@ -476,10 +485,7 @@ def calibrate(targets: Sequence[Target], params: Sequence[Parameter], *, levels:
         raise CalibrationError(f"bed names must be unique, got {names}")
     if leave_one_out and len(targets) < 2:
         raise CalibrationError("--leave-one-out needs at least two beds")
-    for p in params:
-        for t in targets:
-            _spec_at(t.spec, {p.name: p.lo})     # names and ranges valid for every bed
-            _spec_at(t.spec, {p.name: p.hi})
+    check_parameters(targets, params)
     points = design_points(params, levels)
     evals = evaluate(targets, points, algorithm=algorithm, repeats=repeats, seed=seed,
                      window_mm=window_mm, jobs=jobs, scheduler=scheduler, cache=cache,

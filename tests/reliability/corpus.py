@@ -530,6 +530,11 @@ def _sweep_bad_param(folder: Path) -> Setup:
                  ("spec.toml", "pour.batch_size", "-5"), r"must be >=? 0")
 
 
+def _calibrate_bad_range(folder: Path) -> Setup:
+    return Setup([Run(["calibrate", "--beds", "TA1,OA1", "--param", "friction.mu=-0.5:0.3"],
+                      "dir")], ("TA1.toml", "friction.mu", "-0.5"), r"must be >= 0")
+
+
 def _folder_output_onto_a_file(command: str) -> Callable[[Path], Setup]:
     """``--out`` of a command that makes a folder names an existing file."""
     def build(folder: Path) -> Setup:
@@ -539,7 +544,8 @@ def _folder_output_onto_a_file(command: str) -> Callable[[Path], Setup]:
         argv = {"render": ["render", str(good)],
                 "compare": ["compare", "--measured", str(good), "--predicted", str(good)],
                 "demo": ["demo"],
-                "sweep": ["sweep", str(_spec_file(folder)), "--param", "pour.batch_size=10,20"]}
+                "sweep": ["sweep", str(_spec_file(folder)), "--param", "pour.batch_size=10,20"],
+                "calibrate": ["calibrate", "--beds", "TA1", "--param", "friction.mu=0:0.3"]}
         return Setup([Run([*argv[command], "--out", str(out)])], ("results.html",), r"exists")
     return build
 
@@ -552,8 +558,9 @@ def _spec_file(folder: Path) -> Path:
 
 OUTPUT_CASES = [
     *(Case(f"out-is-a-file-{command}", _folder_output_onto_a_file(command), (command,))
-      for command in ("render", "compare", "demo", "sweep")),
+      for command in ("render", "compare", "demo", "sweep", "calibrate")),
     Case("spec-sweep-bad-value", _sweep_bad_param, ("sweep",)),
+    Case("calibrate-bad-range", _calibrate_bad_range, ("calibrate",)),
     Case("out-is-a-folder-scan", _scan_into_folder, ("scan",)),
     Case("out-is-a-folder-simulate", _simulate_into_folder, ("simulate",)),
 ]
