@@ -74,6 +74,8 @@ def run(args: argparse.Namespace) -> int:
         raise CalibrationError("--verify needs --leave-one-out")
     if not params:
         raise CalibrationError("no parameter to fit (--param NAME=LO:HI)")
+    if args.leave_one_out and len(targets) < 2:
+        raise CalibrationError("--leave-one-out needs at least two beds")
     check_parameters(targets, params)
     Path(args.out).mkdir(parents=True, exist_ok=True)   # fail before the packing, not after it
 
