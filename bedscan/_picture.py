@@ -1,0 +1,422 @@
+"""3-D pictures of beds, like the DigiPac images of the seed paper's Fig. 1.
+
+Rendered with VTK off screen: on a machine without a display VTK (9.4 and
+later) opens an EGL context on Mesa's software rasteriser, or OSMesa where
+that is installed, so no X server, virtual frame buffer or browser is
+needed. A bed with a particle table (simulated, or segmented by
+:func:`bedscan.segment`) is drawn as the exact pellet surfaces at their
+fitted poses (:func:`bedscan.pellet_surfaces`), coloured by the angle of
+the pellet axis to the vertical; a bed without one as the voxel surface of
+its solid phase (marching cubes on a stack reduced in-plane to about
+``VOXEL_PICTURE_MM``). The tubes are drawn solid and the column wall
+either as a faint glass cylinder or, with ``cutaway``, cut away over the
+quarter that faces the camera together with the pellets in it.
+
+The same bed and options give the same image on the same machine and
+software stack (Mesa's rasteriser is deterministic); the bytes may differ
+between graphics stacks.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from compare import SOLID, Bed, BedscanError, atomic_path
+
+from ._version import __version__
+
+__all__ = ["picture", "picture_png", "write_picture", "PictureError", "DEFAULT_SIZE"]
+
+log = logging.getLogger(__name__)
+
+DEFAULT_SIZE = (1200, 900)
+"""Picture width and height in pixels."""
+VOXEL_PICTURE_MM = 0.5
+"""In-plane voxel size the solid is reduced to before its surface is drawn (no particle table)."""
+CUTAWAY_DEG = 90.0
+"""Width of the wedge that faces the camera and is cut away (column wall and pellets)."""
+_AZIMUTH_DEG = -60.0
+_ELEVATION_DEG = 28.0
+_BACKGROUND = (1.0, 1.0, 1.0)
+_TUBE_RGB = (0.55, 0.57, 0.62)
+_WALL_RGB = (0.62, 0.78, 0.92)
+_SOLID_RGB = (0.72, 0.72, 0.75)
+
+
+class PictureError(BedscanError):
+    """A picture that cannot be drawn (bad size, no rendering context...)."""
+
+
+def _render_window():
+    """An off-screen VTK render window that needs no display."""
+    import vtkmodules.vtkRenderingOpenGL2 as gl  # registers the OpenGL back end
+    import vtkmodules.vtkRenderingFreeType  # noqa: F401  (text of the colour bar)
+
+    candidates = []
+    if os.environ.get("DISPLAY") and os.environ.get("VTK_DEFAULT_OPENGL_WINDOW") is None:
+        candidates.append(gl.vtkXOpenGLRenderWindow)
+    candidates += [gl.vtkEGLRenderWindow, gl.vtkOSOpenGLRenderWindow]
+    errors = []
+    for cls in candidates:
+        win = cls()
+        win.SetOffScreenRendering(1)
+        try:
+            win.SetSize(8, 8)
+            win.Render()
+        except Exception as exc:  # noqa: BLE001 (VTK raises whatever the driver gives)
+            errors.append(f"{cls.__name__}: {exc}")
+            continue
+        if win.SupportsOpenGL():
+            return win
+        errors.append(f"{cls.__name__}: no OpenGL 3.2 context")
+    raise PictureError("no off-screen OpenGL context for VTK (tried EGL and OSMesa: "
+                       + "; ".join(errors) + "); install Mesa's EGL or OSMesa library")
+
+
+def _polydata(vertices_xyz: np.ndarray, faces: np.ndarray, scalars: np.ndarray | None = None):
+    from vtkmodules.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
+    from vtkmodules.vtkCommonCore import vtkPoints
+    from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
+
+    pts = vtkPoints()
+    pts.SetData(numpy_to_vtk(np.ascontiguousarray(vertices_xyz, np.float64), deep=True))
+    f = np.ascontiguousarray(faces, np.int64)
+    offsets = np.arange(0, 3 * len(f) + 1, 3, dtype=np.int64)
+    cells = vtkCellArray()
+    cells.SetData(numpy_to_vtkIdTypeArray(offsets, deep=True),
+                  numpy_to_vtkIdTypeArray(f.ravel(), deep=True))
+    poly = vtkPolyData()
+    poly.SetPoints(pts)
+    poly.SetPolys(cells)
+    if scalars is not None:
+        arr = numpy_to_vtk(np.ascontiguousarray(scalars, np.float64), deep=True)
+        arr.SetName("value")
+        poly.GetCellData().SetScalars(arr)
+    return poly
+
+
+def _actor(poly, rgb=None, opacity: float = 1.0, lut=None, smooth: bool = True):
+    from vtkmodules.vtkFiltersCore import vtkPolyDataNormals
+    from vtkmodules.vtkRenderingCore import vtkActor, vtkPolyDataMapper
+
+    mapper = vtkPolyDataMapper()
+    if smooth:
+        normals = vtkPolyDataNormals()
+        normals.SetInputData(poly)
+        normals.SetFeatureAngle(40.0)
+        normals.SplittingOn()
+        normals.ConsistencyOff()
+        normals.ComputeCellNormalsOff()
+        normals.Update()
+        mapper.SetInputData(normals.GetOutput())
+    else:
+        mapper.SetInputData(poly)
+    if lut is not None:
+        mapper.SetLookupTable(lut)
+        mapper.SetScalarModeToUseCellData()
+        mapper.SetScalarRange(lut.GetRange())
+        mapper.ScalarVisibilityOn()
+    else:
+        mapper.ScalarVisibilityOff()
+    actor = vtkActor()
+    actor.SetMapper(mapper)
+    prop = actor.GetProperty()
+    if rgb is not None:
+        prop.SetColor(*rgb)
+    prop.SetOpacity(opacity)
+    prop.SetAmbient(0.18)
+    prop.SetDiffuse(0.75)
+    prop.SetSpecular(0.25)
+    prop.SetSpecularPower(30.0)
+    return actor
+
+
+def _cylinder_surface(cy: float, cx: float, r: float, z0: float, z1: float, *, sections: int = 128,
+                      keep=None, caps: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """A cylinder's side (and caps) in ``(x, y, z)``; ``keep(angle)`` selects side facets."""
+    ang = np.linspace(0.0, 2.0 * math.pi, sections + 1)
+    mid = 0.5 * (ang[:-1] + ang[1:])
+    use = np.ones(sections, bool) if keep is None else keep(mid)
+    verts, faces = [], []
+    n = 0
+    for a0, a1 in zip(ang[:-1][use], ang[1:][use]):
+        p = [(cx + r * math.cos(a), cy + r * math.sin(a), z) for a in (a0, a1) for z in (z0, z1)]
+        verts += p
+        faces += [(n, n + 2, n + 3), (n, n + 3, n + 1)]
+        n += 4
+        if caps:
+            for z, order in ((z0, (1, 0)), (z1, (0, 1))):
+                verts += [(cx, cy, z), p[0 if z == z0 else 1], p[2 if z == z0 else 3]]
+                faces.append((n, n + 1 + order[0], n + 1 + order[1]))
+                n += 3
+    if not verts:
+        return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
+    return np.array(verts, np.float64), np.array(faces, np.int64)
+
+
+def _lut(name: str, lo: float, hi: float):
+    import matplotlib
+
+    from vtkmodules.vtkCommonCore import vtkLookupTable
+
+    cmap = matplotlib.colormaps[name]
+    lut = vtkLookupTable()
+    lut.SetNumberOfTableValues(256)
+    lut.SetRange(lo, hi)
+    for k in range(256):
+        r, g, b, _ = cmap(k / 255.0)
+        lut.SetTableValue(k, r, g, b, 1.0)
+    lut.Build()
+    return lut
+
+
+def _scalar_bar(lut, title: str):
+    from vtkmodules.vtkRenderingAnnotation import vtkScalarBarActor
+
+    bar = vtkScalarBarActor()
+    bar.SetLookupTable(lut)
+    bar.SetTitle(title)
+    bar.SetNumberOfLabels(4)
+    bar.SetOrientationToHorizontal()
+    bar.SetPosition(0.25, 0.02)
+    bar.SetWidth(0.5)
+    bar.SetHeight(0.09)
+    for tp in (bar.GetTitleTextProperty(), bar.GetLabelTextProperty()):
+        tp.SetColor(0.1, 0.1, 0.1)
+        tp.SetFontFamilyToArial()
+        tp.ShadowOff()
+        tp.BoldOff()
+        tp.ItalicOff()
+    bar.SetLabelFormat("%.0f")
+    return bar
+
+
+def _parse_size(size: Any) -> tuple[int, int]:
+    if isinstance(size, str):
+        parts = size.lower().split("x")
+        try:
+            size = tuple(int(p) for p in parts)
+        except ValueError:
+            raise PictureError(f"size must be WIDTHxHEIGHT in pixels, got {size!r}") from None
+    try:
+        w, h = (int(v) for v in size)
+    except (TypeError, ValueError):
+        raise PictureError(f"size must be (width, height) in pixels, got {size!r}") from None
+    if not (16 <= w <= 8192 and 16 <= h <= 8192):
+        raise PictureError(f"size must be 16..8192 pixels each way, got {w}x{h}")
+    return w, h
+
+
+def _camera_azimuth(bed: Bed) -> float:
+    return math.radians(_AZIMUTH_DEG)
+
+
+def _voxel_mesh(bed: Bed, drop=None) -> tuple[np.ndarray, np.ndarray]:
+    """Surface of the solid (``(x, y, z)`` vertices, faces) on a stack reduced in-plane.
+
+    ``drop(angle)`` (angle of a column about the axis, radians) removes
+    columns of voxels before the surface is taken, so cut pellets stay closed.
+    """
+    from skimage.measure import marching_cubes
+
+    dz, dy, dx = bed.spacing_mm
+    f = max(1, int(round(VOXEL_PICTURE_MM / min(dy, dx))))
+    solid = bed.phase == SOLID
+    if not solid.any():
+        raise PictureError("the bed has no solid voxels to draw")
+    p, m, n = solid.shape
+    mm, nn = -(-m // f) * f, -(-n // f) * f
+    padded = np.zeros((p, mm, nn), np.float32)
+    padded[:, :m, :n] = solid
+    small = padded.reshape(p, mm // f, f, nn // f, f).mean(axis=(2, 4))
+    if drop is not None:
+        yc = (np.arange(mm // f) + 0.5) * dy * f - bed.axis_yx_mm[0]
+        xc = (np.arange(nn // f) + 0.5) * dx * f - bed.axis_yx_mm[1]
+        small[:, drop(np.arctan2(yc[:, None], xc[None, :]))] = 0.0
+    small = np.pad(small, 1)
+    verts, faces, _, _ = marching_cubes(small, 0.5, spacing=(dz, dy * f, dx * f),
+                                        allow_degenerate=False)
+    zyx = verts - np.array([0.5 * dz, 0.5 * dy * f, 0.5 * dx * f]) + \
+        np.array([0.0, 0.5 * dy * (f - 1), 0.5 * dx * (f - 1)])
+    return zyx[:, ::-1], faces
+
+
+def picture(bed: Bed, *, cutaway: bool = False, size: Any = DEFAULT_SIZE,
+            where: str = "bed") -> np.ndarray:
+    """A 3-D picture of a bed as an RGB image.
+
+    Parameters
+    ----------
+    bed : Bed
+        Any bed. With a particle table and a particle shape in its
+        provenance (simulated or segmented beds) the pellets are their exact
+        surfaces, coloured by the angle of the axis to the vertical (degrees;
+        spheres by height); without, the voxel surface of the solid phase.
+    cutaway : bool, optional
+        Cut away the quarter of the column wall (and the pellets whose
+        centre lies in it) that faces the camera; default: the whole wall as
+        a faint transparent cylinder.
+    size : (width, height) or "WxH", optional
+        Image size in pixels (default 1200 x 900).
+    where : str, optional
+        Name used in error messages.
+
+    Returns
+    -------
+    (height, width, 3) ndarray of uint8
+
+    Raises
+    ------
+    PictureError
+        A bad size, a bed without solid or pellets, or no off-screen
+        OpenGL context on this machine.
+    """
+    from vtkmodules.vtkRenderingCore import vtkRenderer, vtkWindowToImageFilter
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+
+    from ._export import ExportError, pellet_surfaces
+
+    width, height = _parse_size(size)
+    cy, cx = bed.axis_yx_mm
+    top = bed.height_mm
+    az = _camera_azimuth(bed)
+
+    def in_wedge(angle: np.ndarray) -> np.ndarray:
+        d = (np.asarray(angle) - az + math.pi) % (2.0 * math.pi) - math.pi
+        return np.abs(d) < math.radians(0.5 * CUTAWAY_DEG)
+
+    ren = vtkRenderer()
+    ren.SetBackground(*_BACKGROUND)
+    table = bed.particles
+    particle = bed.provenance.get("particle") if isinstance(bed.provenance, dict) else None
+    bar = None
+    if table is not None and len(table) and isinstance(particle, dict) and "shape" in particle:
+        t = table
+        if cutaway:
+            ang = np.arctan2(t["y_mm"].to_numpy(np.float64) - cy, t["x_mm"].to_numpy(np.float64) - cx)
+            t = t[~in_wedge(ang)]
+        t = t.copy()
+        q = t[["qw", "qx", "qy", "qz"]].to_numpy(np.float64)
+        bad = ~np.isfinite(q).all(axis=1)
+        t.loc[bad, ["qw", "qx", "qy", "qz"]] = (1.0, 0.0, 0.0, 0.0)   # spheres: no orientation
+        if len(t):
+            try:
+                surf = pellet_surfaces(bed.replace(particles=t), sections=32, subdivisions=2,
+                                       where=where)
+            except ExportError as exc:
+                raise PictureError(str(exc)) from None
+            axis_z = t["axis_z"].to_numpy(np.float64)
+            if particle.get("shape") == "sphere" or not np.isfinite(axis_z).all():
+                value = t["z_mm"].to_numpy(np.float64)
+                lut = _lut("viridis", 0.0, max(top, 1e-6))
+                title = "height (mm)"
+            else:
+                value = np.degrees(np.arccos(np.clip(np.abs(axis_z), 0.0, 1.0)))
+                lut = _lut("viridis", 0.0, 90.0)
+                title = "axis angle to vertical (deg)"
+            scal = np.repeat(value, surf.faces_per_pellet)
+            ren.AddActor(_actor(_polydata(surf.mesh.vertices, surf.mesh.faces, scal), lut=lut))
+            bar = _scalar_bar(lut, title)
+    else:
+        xyz, faces = _voxel_mesh(bed, in_wedge if cutaway else None)
+        ren.AddActor(_actor(_polydata(xyz, faces), rgb=_SOLID_RGB))
+    for ty, tx, tr in bed.inserts_mm:
+        v, f = _cylinder_surface(ty, tx, tr, 0.0, top, sections=64)
+        ren.AddActor(_actor(_polydata(v, f), rgb=_TUBE_RGB))
+    r = bed.radius_mm
+    if cutaway:
+        v, f = _cylinder_surface(cy, cx, r, 0.0, top, keep=lambda a: ~in_wedge(a), caps=False)
+        wall = _actor(_polydata(v, f), rgb=_WALL_RGB, opacity=0.35)
+        wall.GetProperty().BackfaceCullingOff()
+        ren.AddActor(wall)
+        # the floor under the column, and the cut edges of the wall
+        fv, ff = _disc(cy, cx, r, 0.0)
+        floor = _actor(_polydata(fv, ff), rgb=(0.93, 0.93, 0.94), smooth=False)
+        floor.GetProperty().SetAmbient(0.6)
+        ren.AddActor(floor)
+    else:
+        v, f = _cylinder_surface(cy, cx, r, 0.0, top, caps=False)
+        wall = _actor(_polydata(v, f), rgb=_WALL_RGB, opacity=0.12)
+        wall.GetProperty().BackfaceCullingOn()
+        ren.AddActor(wall)
+    if bar is not None:
+        ren.AddViewProp(bar)
+    cam = ren.GetActiveCamera()
+    centre = np.array([cx, cy, 0.5 * top])
+    span = max(2.0 * r, top)
+    dist = 3.2 * span
+    el = math.radians(_ELEVATION_DEG)
+    pos = centre + dist * np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az),
+                                    math.sin(el)])
+    cam.SetFocalPoint(*centre)
+    cam.SetPosition(*pos)
+    cam.SetViewUp(0.0, 0.0, 1.0)
+    cam.SetViewAngle(22.0)
+    ren.ResetCameraClippingRange()
+    ren.UseFXAAOn()
+    win = _render_window()
+    win.SetSize(width, height)
+    win.AddRenderer(ren)
+    win.SetMultiSamples(0)
+    win.Render()
+    grab = vtkWindowToImageFilter()
+    grab.SetInput(win)
+    grab.SetInputBufferTypeToRGB()
+    grab.ReadFrontBufferOff()
+    grab.Update()
+    img = grab.GetOutput()
+    w, h, _ = img.GetDimensions()
+    rgb = vtk_to_numpy(img.GetPointData().GetScalars()).reshape(h, w, -1)[::-1, :, :3]
+    out = np.ascontiguousarray(rgb, dtype=np.uint8)
+    win.Finalize()
+    return out
+
+
+def _disc(cy: float, cx: float, r: float, z: float, sections: int = 128) -> tuple[np.ndarray, np.ndarray]:
+    ang = np.linspace(0.0, 2.0 * math.pi, sections, endpoint=False)
+    v = np.concatenate([[[cx, cy, z]], np.stack([cx + r * np.cos(ang), cy + r * np.sin(ang),
+                                                 np.full(sections, z)], axis=1)])
+    f = np.array([(0, 1 + k, 1 + (k + 1) % sections) for k in range(sections)], np.int64)
+    return v, f
+
+
+def picture_png(bed: Bed, **options: Any) -> bytes:
+    """:func:`picture` encoded as PNG bytes (for reports)."""
+    import cv2
+
+    img = picture(bed, **options)
+    ok, buf = cv2.imencode(".png", np.ascontiguousarray(img[:, :, ::-1]),
+                           [cv2.IMWRITE_PNG_COMPRESSION, 6])
+    if not ok:
+        raise PictureError("could not encode the picture as PNG")
+    return buf.tobytes()
+
+
+def write_picture(path: str | os.PathLike, bed: Bed, **options: Any) -> Path:
+    """Draw :func:`picture` and write it as a PNG file, atomically.
+
+    Parameters
+    ----------
+    path : path-like
+        Destination ``.png``; its folder must exist.
+    bed : Bed
+    **options
+        ``cutaway``, ``size`` and ``where`` of :func:`picture`.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    path = Path(path)
+    data = picture_png(bed, where=options.pop("where", str(path)), **options)
+    with atomic_path(path, suffix=".png") as tmp:
+        tmp.write_bytes(data)
+    log.info("wrote a %s picture of %s (bedscan %s)", "cut-away" if options.get("cutaway") else
+             "transparent-wall", path, __version__)
+    return path
