@@ -6,6 +6,8 @@ The command line is ``bedscan``; see ``bedscan --help``.
 from ._export import (ExportError, PelletSurfaces, container_surfaces, export_stl,
                       pellet_surfaces, read_poses, voxel_surface, write_poses, write_stl)
 from ._load import ScanError, Sections, load_sections
+from ._pellets import PELLET_COLUMNS, ParticleMatch, SegmentError, match_particles, segment
+from ._picture import PictureError, picture, picture_png, write_picture
 from ._render import RenderTruth, render
 from ._scan import scan
 from ._synthetic import cylinder_bed, procedural_bed
@@ -14,4 +16,6 @@ from ._version import __version__
 __all__ = ["__version__", "scan", "render", "ScanError", "Sections", "load_sections",
            "RenderTruth", "procedural_bed", "cylinder_bed",
            "export_stl", "pellet_surfaces", "container_surfaces", "voxel_surface",
-           "write_stl", "write_poses", "read_poses", "PelletSurfaces", "ExportError"]
+           "write_stl", "write_poses", "read_poses", "PelletSurfaces", "ExportError",
+           "segment", "SegmentError", "PELLET_COLUMNS", "match_particles", "ParticleMatch",
+           "picture", "picture_png", "write_picture", "PictureError"]

@@ -41,6 +41,9 @@ VOXEL_PICTURE_MM = 0.5
 """In-plane voxel size the solid is reduced to before its surface is drawn (no particle table)."""
 CUTAWAY_DEG = 90.0
 """Width of the wedge that faces the camera and is cut away (column wall and pellets)."""
+SUPERSAMPLE = 2
+"""The picture is drawn at this many times its size and reduced (anti-aliasing)."""
+MIN_RENDER_PX = 600
 _AZIMUTH_DEG = -60.0
 _ELEVATION_DEG = 28.0
 _BACKGROUND = (1.0, 1.0, 1.0)
@@ -53,8 +56,8 @@ class PictureError(BedscanError):
     """A picture that cannot be drawn (bad size, no rendering context...)."""
 
 
-def _render_window():
-    """An off-screen VTK render window that needs no display."""
+def _render_window(width: int, height: int, renderer):
+    """A rendered off-screen VTK window that needs no display (EGL, else OSMesa)."""
     import vtkmodules.vtkRenderingOpenGL2 as gl  # registers the OpenGL back end
     import vtkmodules.vtkRenderingFreeType  # noqa: F401  (text of the colour bar)
 
@@ -66,14 +69,17 @@ def _render_window():
     for cls in candidates:
         win = cls()
         win.SetOffScreenRendering(1)
+        win.SetMultiSamples(0)
+        win.SetSize(width, height)
+        win.AddRenderer(renderer)
         try:
-            win.SetSize(8, 8)
             win.Render()
         except Exception as exc:  # noqa: BLE001 (VTK raises whatever the driver gives)
             errors.append(f"{cls.__name__}: {exc}")
             continue
         if win.SupportsOpenGL():
             return win
+        win.RemoveRenderer(renderer)
         errors.append(f"{cls.__name__}: no OpenGL 3.2 context")
     raise PictureError("no off-screen OpenGL context for VTK (tried EGL and OSMesa: "
                        + "; ".join(errors) + "); install Mesa's EGL or OSMesa library")
@@ -277,8 +283,12 @@ def picture(bed: Bed, *, cutaway: bool = False, size: Any = DEFAULT_SIZE,
         A bad size, a bed without solid or pellets, or no off-screen
         OpenGL context on this machine.
     """
-    from vtkmodules.vtkRenderingCore import vtkRenderer, vtkWindowToImageFilter
+    # the OpenGL back end registers its factory overrides on import: it must come before any
+    # renderer, mapper or actor is made, or they are the abstract classes that draw nothing
+    import vtkmodules.vtkRenderingFreeType  # noqa: F401
+    import vtkmodules.vtkRenderingOpenGL2  # noqa: F401
     from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkRenderingCore import vtkRenderer, vtkWindowToImageFilter
 
     from ._export import ExportError, pellet_surfaces
 
@@ -359,12 +369,10 @@ def picture(bed: Bed, *, cutaway: bool = False, size: Any = DEFAULT_SIZE,
     cam.SetViewUp(0.0, 0.0, 1.0)
     cam.SetViewAngle(22.0)
     ren.ResetCameraClippingRange()
-    ren.UseFXAAOn()
-    win = _render_window()
-    win.SetSize(width, height)
-    win.AddRenderer(ren)
-    win.SetMultiSamples(0)
-    win.Render()
+    # drawn at SUPERSAMPLE times the size (at least MIN_RENDER_PX a side) and reduced by area
+    # averaging: anti-aliased edges without multisampling
+    factor = max(SUPERSAMPLE, math.ceil(MIN_RENDER_PX / min(width, height)))
+    win = _render_window(width * factor, height * factor, ren)
     grab = vtkWindowToImageFilter()
     grab.SetInput(win)
     grab.SetInputBufferTypeToRGB()
@@ -373,9 +381,12 @@ def picture(bed: Bed, *, cutaway: bool = False, size: Any = DEFAULT_SIZE,
     img = grab.GetOutput()
     w, h, _ = img.GetDimensions()
     rgb = vtk_to_numpy(img.GetPointData().GetScalars()).reshape(h, w, -1)[::-1, :, :3]
-    out = np.ascontiguousarray(rgb, dtype=np.uint8)
     win.Finalize()
-    return out
+    import cv2
+
+    out = cv2.resize(np.ascontiguousarray(rgb, dtype=np.uint8), (width, height),
+                     interpolation=cv2.INTER_AREA)
+    return np.ascontiguousarray(out)
 
 
 def _disc(cy: float, cx: float, r: float, z: float, sections: int = 128) -> tuple[np.ndarray, np.ndarray]:

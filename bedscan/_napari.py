@@ -1,0 +1,93 @@
+"""napari reader for bed files (declared in ``bedscan/napari.yaml``, npe2).
+
+napari finds the manifest through the ``napari.manifest`` entry point of
+the installed package; napari itself is an optional extra
+(``pip install bedscan[napari]``) and nothing here imports it. The reader
+returns napari's layer-data tuples, all in the bed frame in mm:
+
+* an image layer of the phase (0 void, 1 solid, 2 outside, 3 tube) with
+  ``scale = spacing_mm``, units mm, axes ``z, y, x``, and a translation of
+  half a voxel (napari puts a pixel's centre at ``index * scale``; a bed
+  puts voxel ``(k, j, i)``'s centre at ``((k + .5) dz, ...)``);
+* a labels layer when the bed has labels (one id per pellet);
+* a points layer of the particle centres (mm) with the particle table as
+  its features, when the bed has one.
+
+The geometry and provenance travel as each layer's ``metadata``.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, Callable
+
+from compare import BedError, read_bed, read_bed_header
+
+__all__ = ["get_reader", "read_layers"]
+
+LayerData = tuple[Any, dict[str, Any], str]
+
+
+def get_reader(path: str | os.PathLike | list) -> Callable[[Any], list[LayerData]] | None:
+    """napari's reader hook: :func:`read_layers` for a bed file, ``None`` for anything else."""
+    if isinstance(path, (list, tuple)):
+        if len(path) != 1:
+            return None
+        path = path[0]
+    p = Path(path)
+    if p.suffix.lower() not in (".tif", ".tiff") or not p.is_file():
+        return None
+    try:
+        read_bed_header(p)
+    except (BedError, OSError, ValueError):
+        return None   # an ordinary TIFF: another reader's job
+    return read_layers
+
+
+def read_layers(path: str | os.PathLike | list) -> list[LayerData]:
+    """Read a bed file as napari layer data (see the module notes).
+
+    Parameters
+    ----------
+    path : path-like, or a list of one
+        A bed file written by :func:`compare.write_bed`.
+
+    Returns
+    -------
+    list of (data, kwargs, layer_type)
+        ``image`` (phase), then ``labels`` and ``points`` where the bed has them.
+
+    Examples
+    --------
+    >>> import numpy as np, tempfile, os
+    >>> from compare import Bed, write_bed
+    >>> bed = Bed(np.zeros((2, 8, 8), np.uint8), spacing_mm=(1.0, 0.5, 0.5), axis_yx_mm=(2, 2),
+    ...           radius_mm=2, particle_diameter_mm=1)
+    >>> f = write_bed(os.path.join(tempfile.mkdtemp(), "b.tif"), bed)
+    >>> [(kind, kw["scale"]) for _, kw, kind in read_layers(f)]
+    [('image', (1.0, 0.5, 0.5))]
+    """
+    if isinstance(path, (list, tuple)):
+        path = path[0]
+    bed = read_bed(path)
+    name = Path(path).stem
+    scale = tuple(float(s) for s in bed.spacing_mm)
+    translate = tuple(0.5 * s for s in scale)
+    meta = {"bed": {"shape": list(bed.shape), **bed.geometry()}, "provenance": bed.provenance,
+            "path": str(path)}
+    common = {"scale": scale, "translate": translate, "units": ("mm", "mm", "mm"),
+              "axis_labels": ("z", "y", "x"), "metadata": meta}
+    layers: list[LayerData] = [(
+        bed.phase, {**common, "name": f"{name} phase", "colormap": "gray",
+                    "contrast_limits": (0, 3), "interpolation2d": "nearest"}, "image")]
+    if bed.labels is not None:
+        layers.append((bed.labels, {**common, "name": f"{name} pellets", "opacity": 0.6}, "labels"))
+    if bed.particles is not None and len(bed.particles):
+        t = bed.particles.reset_index(drop=True)
+        centres = t[["z_mm", "y_mm", "x_mm"]].to_numpy(float)
+        layers.append((centres, {"name": f"{name} centres", "features": t,
+                                 "units": ("mm", "mm", "mm"), "axis_labels": ("z", "y", "x"),
+                                 "size": 0.3 * bed.particle_diameter_mm, "face_color": "red",
+                                 "metadata": meta}, "points"))
+    return layers

@@ -1,0 +1,78 @@
+"""The napari reader, run without napari: layer data, scale, metadata; the npe2 manifest."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import tifffile
+
+from bedscan._napari import get_reader, read_layers
+from compare import Bed, write_bed
+
+
+@pytest.fixture
+def bed_file(tmp_path):
+    phase = np.zeros((6, 10, 12), np.uint8)
+    phase[2:4, 3:6, 4:8] = 1
+    labels = np.zeros(phase.shape, np.int32)
+    labels[phase == 1] = 7
+    t = pd.DataFrame({"id": [7], "z_mm": [3.0], "y_mm": [2.25], "x_mm": [1.8], "qw": [1.0], "qx": [0.0],
+                      "qy": [0.0], "qz": [0.0], "axis_z": [1.0], "axis_y": [0.0], "axis_x": [0.0],
+                      "fit_iou": [0.93]})
+    bed = Bed(phase, spacing_mm=(1.0, 0.5, 0.3), axis_yx_mm=(2.5, 1.8), radius_mm=1.7,
+              particle_diameter_mm=1.0, source="measured", labels=labels, particles=t,
+              provenance={"seed": 4})
+    return write_bed(tmp_path / "bed.tif", bed), bed
+
+
+def test_layers(bed_file):
+    path, bed = bed_file
+    reader = get_reader(str(path))
+    assert reader is not None
+    layers = reader(str(path))
+    assert [kind for _, _, kind in layers] == ["image", "labels", "points"]
+    (img, ik, _), (lab, lk, _), (pts, pk, _) = layers
+    assert np.array_equal(img, bed.phase) and np.array_equal(lab, bed.labels)
+    for kw in (ik, lk):
+        assert kw["scale"] == (1.0, 0.5, 0.3)
+        assert kw["translate"] == (0.5, 0.25, 0.15)     # voxel centres at (k + 0.5) * spacing
+        assert kw["units"] == ("mm", "mm", "mm") and kw["axis_labels"] == ("z", "y", "x")
+        assert kw["metadata"]["bed"]["axis_yx_mm"] == [2.5, 1.8]
+        assert kw["metadata"]["provenance"] == {"seed": 4}
+    assert np.array_equal(pts, [[3.0, 2.25, 1.8]])
+    pd.testing.assert_frame_equal(pk["features"], bed.particles)
+
+
+def test_other_files_declined(tmp_path):
+    plain = tmp_path / "photo.tif"
+    tifffile.imwrite(plain, np.zeros((4, 4), np.uint8))
+    assert get_reader(str(plain)) is None
+    assert get_reader(str(tmp_path / "missing.tif")) is None
+    (tmp_path / "notes.txt").write_text("x")
+    assert get_reader(str(tmp_path / "notes.txt")) is None
+
+
+def test_manifest_valid_and_reader_found_through_it(bed_file):
+    import npe2
+
+    import bedscan
+
+    run = subprocess.run([sys.executable, "-m", "npe2", "validate", "bedscan"], capture_output=True,
+                         text=True, check=False)
+    assert run.returncode == 0 and "valid" in run.stdout, run.stdout + run.stderr
+
+    manifest = npe2.PluginManifest.from_file(Path(bedscan.__file__).parent / "napari.yaml")
+    assert manifest.name == "bedscan"
+    installed = npe2.PluginManifest.from_distribution("bedscan")   # the napari.manifest entry point
+    assert [r.command for r in installed.contributions.readers] == ["bedscan.get_reader"]
+    from npe2.io_utils import read
+
+    pm = npe2.PluginManager.instance()
+    pm.discover()
+    path, bed = bed_file
+    layers = read([str(path)], stack=False, plugin_name="bedscan")
+    assert [len(x) for x in layers] == [3, 3, 3]
+    assert np.array_equal(layers[0][0], bed.phase)

@@ -1,0 +1,85 @@
+"""3-D pictures: drawn off screen, deterministic, showing what the bed holds."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bedscan import PictureError, cylinder_bed, picture, picture_png, write_picture
+from compare import Bed
+
+SIZE = (320, 240)
+
+
+def _bed(axes):
+    """Pellets on a ring at mid-height of a 40 mm column with one tube, with a particle table."""
+    ang = np.linspace(0, 2 * np.pi, len(axes), endpoint=False)
+    centres = np.stack([np.full(len(axes), 8.0), 20.25 + 12 * np.sin(ang), 20.25 + 12 * np.cos(ang)], 1)
+    axes = np.asarray(axes, float)
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    bed = cylinder_bed(centres, axes, diameter_mm=6.0, length_mm=6.0, column_mm=40.0,
+                       axis_yx_mm=(20.25, 20.25), inserts_mm=[(20.25, 20.25, 3.0)], n_slices=16,
+                       slice_mm=1.0, pixel_mm=0.5)
+    from bedscan._pellets import axis_quaternions
+
+    q = axis_quaternions(axes)
+    t = pd.DataFrame({"id": np.arange(1, len(axes) + 1), "z_mm": centres[:, 0], "y_mm": centres[:, 1],
+                      "x_mm": centres[:, 2], "qw": q[:, 0], "qx": q[:, 1], "qy": q[:, 2], "qz": q[:, 3],
+                      "axis_z": axes[:, 0], "axis_y": axes[:, 1], "axis_x": axes[:, 2]})
+    return bed.replace(particles=t, provenance={"particle": {"shape": "cylinder", "diameter_mm": 6.0,
+                                                             "length_mm": 6.0}})
+
+
+def _shares(img):
+    """Shares of viridis-purple (0 deg) and viridis-yellow (90 deg) pixels above the colour bar."""
+    rgb = img[: int(0.8 * img.shape[0])].astype(int)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    purple = (b > g + 25) & (r > g + 20)
+    yellow = (r > 2 * b + 40) & (g > 2 * b + 40)
+    return float(purple.mean()), float(yellow.mean())
+
+
+def test_pellets_coloured_by_axis_angle():
+    upright = picture(_bed([(1, 0, 0)] * 6), size=SIZE)
+    lying = picture(_bed([(0, 0, 1)] * 6), size=SIZE)
+    assert upright.shape == (240, 320, 3) and upright.dtype == np.uint8
+    p_up, y_up = _shares(upright)
+    p_ly, y_ly = _shares(lying)
+    assert p_up > 0.02 and y_up < 0.002      # upright pellets: the 0-degree end of the map
+    assert y_ly > 0.02 and p_ly < 0.002      # lying pellets: the 90-degree end
+    # most of the picture is the white background, not empty, not all background
+    white = (upright > 250).all(axis=2).mean()
+    assert 0.3 < white < 0.95
+
+
+def test_deterministic_and_cutaway_differs():
+    bed = _bed([(1, 0, 0), (0, 0, 1), (0.5, 0.5, 0.5)] * 2)
+    a, b = picture_png(bed, size=SIZE), picture_png(bed, size=SIZE)
+    assert a == b
+    assert a[:8] == b"\x89PNG\r\n\x1a\n"
+    cut = picture(bed, size=SIZE, cutaway=True)
+    assert not np.array_equal(cut, picture(bed, size=SIZE))
+
+
+def test_voxel_surface_without_table(tmp_path):
+    bed = _bed([(1, 0, 0)] * 6)
+    plain = bed.replace(particles=None, provenance={})
+    out = write_picture(tmp_path / "bed.png", plain, size=SIZE, cutaway=True)
+    import cv2
+
+    img = cv2.imread(str(out))
+    assert img.shape == (240, 320, 3)
+    grey = (np.abs(img.astype(int) - img.mean(axis=2, keepdims=True)) < 12).all(axis=2) & (img.max(axis=2) < 240)
+    assert grey.mean() > 0.02          # the grey voxel surface of the solid is drawn
+
+
+def test_bad_size_and_empty_bed(tmp_path):
+    bed = _bed([(1, 0, 0)] * 3)
+    with pytest.raises(PictureError, match="size"):
+        picture(bed, size="big")
+    with pytest.raises(PictureError, match="size"):
+        picture(bed, size=(4, 4))
+    empty = Bed(np.zeros((4, 20, 20), np.uint8), spacing_mm=(1, 1, 1), axis_yx_mm=(10, 10), radius_mm=9,
+                particle_diameter_mm=2)
+    with pytest.raises(PictureError, match="no solid"):
+        write_picture(tmp_path / "e.png", empty, size=SIZE)
+    assert not (tmp_path / "e.png").exists()
