@@ -77,7 +77,7 @@ DROP_BELOW = 0.08
 MERGE_MAX = 1.35
 """Region volume thresholds, in nominal pellet volumes."""
 
-_FIT_POINTS = 4000
+_FIT_POINTS = 2500
 _SEARCH_DEG = (8.0, 4.0, 2.0, 1.0)
 
 ProgressFn = Callable[[str, int, int], None]
@@ -134,10 +134,15 @@ def _canonical(axis: np.ndarray) -> np.ndarray:
 
 def _perpendicular(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors perpendicular to ``a`` and to each other."""
-    helper = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    u = np.cross(a, helper)
-    u /= np.linalg.norm(u)
-    return u, np.cross(a, u)
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    if abs(a0) < 0.9:   # a x (1, 0, 0)
+        u0, u1, u2 = 0.0, a2, -a1
+    else:               # a x (0, 1, 0)
+        u0, u1, u2 = -a2, 0.0, a0
+    norm = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+    u0, u1, u2 = u0 / norm, u1 / norm, u2 / norm
+    return (np.array([u0, u1, u2]),
+            np.array([a1 * u2 - a2 * u1, a2 * u0 - a0 * u2, a0 * u1 - a1 * u0]))
 
 
 @dataclass(frozen=True)
@@ -194,9 +199,14 @@ def _markers(dist: np.ndarray, spacing: tuple[float, float, float], dp: float) -
     lab, n = ndi.label(peak, structure=np.ones((3, 3, 3), bool))
     if n == 0:
         return lab.astype(np.int32)
-    idx = np.arange(1, n + 1)
-    pos = np.array(ndi.center_of_mass(peak, lab, idx)) * np.asarray(spacing)
-    depth = np.asarray(ndi.maximum(dist, lab, idx))
+    # position and depth of each marker from its few voxels (not a pass over the stack)
+    where = np.nonzero(lab)
+    ids = lab[where] - 1
+    count = np.bincount(ids, minlength=n).astype(np.float64)
+    pos = np.stack([np.bincount(ids, weights=(w + 0.5) * s, minlength=n) / count
+                    for w, s in zip(where, spacing)], axis=1)
+    depth = np.zeros(n, np.float64)
+    np.maximum.at(depth, ids, dist[where].astype(np.float64))
     # join markers closer than MARKER_MERGE dp (union-find over close pairs)
     parent = np.arange(n)
 
@@ -313,25 +323,35 @@ def _refine_regions(labels: np.ndarray, n: int, voxel_mm3: float, pellet_mm3: fl
 # fitting
 # --------------------------------------------------------------------------
 
-def _inside(points: np.ndarray, centre: np.ndarray, axis: np.ndarray, shape: _Shape) -> np.ndarray:
-    """Boolean (N,) of points (mm, z y x) inside the pellet at ``centre``, ``axis``."""
-    d = points - centre
-    along = d @ axis
-    r2 = (d * d).sum(1) - along * along
+def _inside(points: np.ndarray, centres: np.ndarray, axes: np.ndarray, shape: _Shape) -> np.ndarray:
+    """Boolean (K, N): is each point (mm, z y x) inside the pellet at each candidate pose?"""
+    d = points[None, :, :] - centres[:, None, :]
+    along = np.einsum("knj,kj->kn", d, axes)
+    r2 = np.einsum("knj,knj->kn", d, d) - along * along
     rad = 0.5 * shape.diameter_mm
     if shape.kind == "sphere":
         return r2 + along * along <= rad * rad
     return (np.abs(along) <= 0.5 * shape.length_mm) & (r2 <= rad * rad)
 
 
-def _iou(points: np.ndarray, weight: float, region_mm3: float, centre: np.ndarray, axis: np.ndarray,
-         shape: _Shape, template: np.ndarray, z_lo: float, z_hi: float) -> float:
-    inter = float(_inside(points, centre, axis, shape).sum()) * weight
-    u, v = _perpendicular(axis)
-    tz = centre[0] + template[:, 0] * axis[0] + template[:, 1] * u[0] + template[:, 2] * v[0]
-    model = shape.volume_mm3 * float(((tz >= z_lo) & (tz <= z_hi)).mean())
+def _iou(points: np.ndarray, weight: float, region_mm3: float, centres: np.ndarray, axes: np.ndarray,
+         shape: _Shape, template: np.ndarray, z_lo: float, z_hi: float) -> np.ndarray:
+    """Intersection over union of the region with the pellet at each candidate pose, (K,).
+
+    The pellet's volume counts only inside the stack ``z_lo <= z <= z_hi``
+    (regular template points), so a pellet cut by the first or last section
+    is fitted by its visible part.
+    """
+    inter = _inside(points, centres, axes, shape).sum(axis=1) * weight
+    reach = 0.5 * math.hypot(shape.diameter_mm, shape.length_mm)
+    model = np.full(len(centres), shape.volume_mm3)
+    near = (centres[:, 0] - reach < z_lo) | (centres[:, 0] + reach > z_hi)
+    for k in np.flatnonzero(near):
+        u, v = _perpendicular(axes[k])
+        tz = centres[k, 0] + template[:, 0] * axes[k, 0] + template[:, 1] * u[0] + template[:, 2] * v[0]
+        model[k] = shape.volume_mm3 * float(((tz >= z_lo) & (tz <= z_hi)).mean())
     union = region_mm3 + model - inter
-    return min(inter / union, 1.0) if union > 0 else 0.0
+    return np.where(union > 0, np.minimum(inter / np.maximum(union, 1e-300), 1.0), 0.0)
 
 
 def _fit_one(points: np.ndarray, spacing: tuple[float, float, float], shape: _Shape,
@@ -343,7 +363,7 @@ def _fit_one(points: np.ndarray, spacing: tuple[float, float, float], shape: _Sh
     centre = points.mean(0)
     d = points - centre
     cov = d.T @ d / n + np.diag(np.asarray(spacing) ** 2 / 12.0)
-    w, vecs = np.linalg.eigh(cov)
+    _, vecs = np.linalg.eigh(cov)
     if shape.kind == "cylinder":
         # the axis carries the eigenvalue L^2/12; the other two D^2/16
         pick = 2 if shape.length_mm ** 2 / 12.0 >= shape.diameter_mm ** 2 / 16.0 else 0
@@ -356,30 +376,31 @@ def _fit_one(points: np.ndarray, spacing: tuple[float, float, float], shape: _Sh
         axis = np.array([1.0, 0.0, 0.0])
         diameter = math.sqrt(20.0 * max(float(np.trace(cov)) / 3.0, 0.0))
         length = diameter
-    # coarse-to-fine search of the pose that best overlaps the nominal shape
+    # coarse-to-fine steepest ascent of the overlap with the nominal shape
     sub = points
     weight = voxel
     if n > _FIT_POINTS:
         step = int(math.ceil(n / _FIT_POINTS))
         sub = points[::step]
         weight = region / len(sub)
-    best = _iou(sub, weight, region, centre, axis, shape, template, z_lo, z_hi)
+    best = float(_iou(sub, weight, region, centre[None], axis[None], shape, template, z_lo, z_hi)[0])
     for deg in _SEARCH_DEG:
         shift = deg / 8.0 * 0.08 * shape.diameter_mm
-        improved = True
-        while improved:
-            improved = False
+        t = math.tan(math.radians(deg))
+        for _ in range(20):
             u, v = _perpendicular(axis)
-            t = math.tan(math.radians(deg))
             cands = []
             if shape.kind == "cylinder":
                 cands += [(centre, _canonical(axis + s * t * e)) for e in (u, v) for s in (1, -1)]
             cands += [(centre + s * shift * e, axis) for e in (axis, u, v) for s in (1, -1)]
-            for c, a in cands:
-                score = _iou(sub, weight, region, c, a, shape, template, z_lo, z_hi)
-                if score > best + 1e-9:
-                    best, centre, axis, improved = score, c, a, True
-    iou = _iou(points, voxel, region, centre, axis, shape, template, z_lo, z_hi)
+            cs = np.array([c for c, _ in cands])
+            ax = np.array([a for _, a in cands])
+            score = _iou(sub, weight, region, cs, ax, shape, template, z_lo, z_hi)
+            k = int(np.argmax(score))
+            if score[k] <= best + 1e-9:
+                break
+            best, centre, axis = float(score[k]), cs[k], ax[k]
+    iou = float(_iou(points, voxel, region, centre[None], axis[None], shape, template, z_lo, z_hi)[0])
     return {"centre": centre, "axis": axis, "length_mm": length, "diameter_mm": diameter,
             "volume_mm3": region, "fit_iou": iou}
 
@@ -485,7 +506,13 @@ def segment(bed: Bed, *, shape: Literal["cylinder", "sphere"] | None = None,
         raise SegmentError("the bed has no solid voxels to segment")
     spacing = bed.spacing_mm
     dp = min(pellet.diameter_mm, pellet.length_mm)
-    dist = ndi.distance_transform_edt(solid, sampling=spacing).astype(np.float32)
+    # work on the solid's bounding box in-plane (plus a non-solid margin): a third less work
+    # for a section stack whose column fills 88 % of the image
+    rows = np.flatnonzero(solid.any(axis=(0, 2)))
+    cols = np.flatnonzero(solid.any(axis=(0, 1)))
+    box = (slice(None), slice(max(rows[0] - 1, 0), rows[-1] + 2), slice(max(cols[0] - 1, 0), cols[-1] + 2))
+    sub = solid[box]
+    dist = ndi.distance_transform_edt(sub, sampling=spacing).astype(np.float32)
     if progress is not None:
         progress("distance", 1, 4)
     markers = _markers(dist, spacing, dp)
@@ -494,12 +521,15 @@ def segment(bed: Bed, *, shape: Literal["cylinder", "sphere"] | None = None,
         progress("markers", 2, 4)
     from skimage.segmentation import watershed
 
-    labels = watershed(-dist, markers, mask=solid).astype(np.int32)
-    del dist
+    part = watershed(-dist, markers, mask=sub).astype(np.int32)
+    del dist, markers
     if progress is not None:
         progress("watershed", 3, 4)
     voxel = float(np.prod(spacing))
-    labels, stats = _refine_regions(labels, n_markers, voxel, pellet.volume_mm3, spacing, rng_seed=0)
+    part, stats = _refine_regions(part, n_markers, voxel, pellet.volume_mm3, spacing, rng_seed=0)
+    labels = np.zeros(solid.shape, np.int32)
+    labels[box] = part
+    del part
     t_seg = time.perf_counter() - t0
     if progress is not None:
         progress("regions", 4, 4)
