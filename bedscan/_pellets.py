@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Literal
@@ -452,7 +453,7 @@ def _particle_table(labels: np.ndarray, spacing: tuple[float, float, float], sha
 
 def segment(bed: Bed, *, shape: Literal["cylinder", "sphere"] | None = None,
             diameter_mm: float | None = None, length_mm: float | None = None,
-            progress: ProgressFn | None = None) -> Bed:
+            qa_dir: str | os.PathLike | None = None, progress: ProgressFn | None = None) -> Bed:
     """Find the individual pellets of a bed and fit each one.
 
     Parameters
@@ -466,6 +467,9 @@ def segment(bed: Bed, *, shape: Literal["cylinder", "sphere"] | None = None,
     diameter_mm, length_mm : float, optional
         Nominal pellet size; default: the bed's particle description, else
         ``particle_diameter_mm`` (an equilateral cylinder, ``L = D``).
+    qa_dir : path-like, optional
+        Folder for QA output (``pellets.csv``, a label montage, ``qa.json``;
+        see :mod:`bedscan._pellets_qa`).
     progress : callable, optional
         Called as ``progress(stage, done, total)``.
 
@@ -551,7 +555,12 @@ def segment(bed: Bed, *, shape: Literal["cylinder", "sphere"] | None = None,
     }
     log.info("segmented %d pellets (%d cut by the stack ends) in %.1f s", len(table),
              int(table["cut"].sum()), wall)
-    return bed.replace(labels=labels, particles=table, provenance=prov)
+    out = bed.replace(labels=labels, particles=table, provenance=prov)
+    if qa_dir is not None:
+        from ._pellets_qa import write_segment_qa
+
+        write_segment_qa(qa_dir, out)
+    return out
 
 
 # --------------------------------------------------------------------------

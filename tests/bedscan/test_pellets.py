@@ -207,3 +207,20 @@ def test_segment_is_reproducible(packed):
     assert np.array_equal(a.labels, b.labels)
     pd.testing.assert_frame_equal(a.particles, b.particles)
     assert INSERT in np.unique(fine.phase)
+
+
+def test_qa_folder(packed, tmp_path):
+    import json
+
+    import cv2
+
+    _, fine = packed
+    seg = segment(fine, qa_dir=tmp_path / "qa")
+    table = pd.read_csv(tmp_path / "qa" / "pellets.csv")
+    assert len(table) == len(seg.particles)
+    assert np.allclose(table["z_mm"], seg.particles["z_mm"], atol=1e-5)
+    qa = json.loads((tmp_path / "qa" / "qa.json").read_text())
+    assert qa["pellets"] == len(seg.particles)
+    assert qa["cut_by_stack_ends"] == int(seg.particles["cut"].sum())
+    img = cv2.imread(str(tmp_path / "qa" / "labels_montage.png"))
+    assert img.shape == (512, 1280, 3) and len(np.unique(img.reshape(-1, 3), axis=0)) > 20
