@@ -10,7 +10,9 @@ from compare import __version__
 from ._export import (ExportError, PelletSurfaces, container_surfaces, export_stl,
                       pellet_surfaces, read_poses, voxel_surface, write_poses, write_stl)
 from ._load import ScanError, Sections, load_sections
-from ._pellets import PELLET_COLUMNS, ParticleMatch, SegmentError, match_particles, segment
+from ._pellets import (PELLET_COLUMNS, ParticleMatch, SegmentError, axis_quaternions, match_particles,
+                       segment)
+from ._pellets_qa import write_segment_qa
 from ._picture import PictureError, picture, picture_png, write_picture
 from ._render import RenderTruth, render
 from ._scan import scan
@@ -21,4 +23,5 @@ __all__ = ["__version__", "scan", "render", "ScanError", "Sections", "load_secti
            "export_stl", "pellet_surfaces", "container_surfaces", "voxel_surface",
            "write_stl", "write_poses", "read_poses", "PelletSurfaces", "ExportError",
            "segment", "SegmentError", "PELLET_COLUMNS", "match_particles", "ParticleMatch",
+           "axis_quaternions", "write_segment_qa",
            "picture", "picture_png", "write_picture", "PictureError"]

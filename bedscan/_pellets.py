@@ -55,7 +55,7 @@ from scipy.spatial import cKDTree
 
 from compare import PARTICLE_COLUMNS, SOLID, Bed, BedscanError
 
-from ._version import __version__
+from compare import __version__
 
 __all__ = ["segment", "SegmentError", "PELLET_COLUMNS", "match_particles", "ParticleMatch",
            "axis_quaternions"]

@@ -29,7 +29,7 @@ import numpy as np
 
 from compare import SOLID, Bed, BedscanError, atomic_path
 
-from ._version import __version__
+from compare import __version__
 
 __all__ = ["picture", "picture_png", "write_picture", "PictureError", "DEFAULT_SIZE"]
 

@@ -16,7 +16,7 @@ from ._correlations import (VALIDITY, benyahia_oneill_2005_cylinders, benyahia_o
 from ._errors import BedError, BedscanError
 from ._features import RadialFeature, tube_band_dp, tube_peak, wall_minimum
 from ._io import atomic_path, read_bed, read_bed_header, write_bed, write_bed_streaming
-from ._orientation import Orientation, orientation
+from ._orientation import ANGLE_EDGES_DEG, Orientation, isotropic_angle_hist, orientation
 from ._reference import Reference, data_dir, load_reference, match_reference, percent_error
 from ._report import ReportFiles, match_reference_bed, write_report
 from ._validation import (BedRepeats, BedValidation, PlainValidation, ResolutionPoint, Target,
@@ -35,7 +35,7 @@ __all__ = [
     "SliceVoidage", "BulkVoidage", "RadialVoidage", "slice_voidage", "bulk_voidage",
     "radial_voidage", "free_surface_mm", "bed_metrics",
     "RadialFeature", "wall_minimum", "tube_peak", "tube_band_dp",
-    "Orientation", "orientation",
+    "Orientation", "orientation", "ANGLE_EDGES_DEG", "isotropic_angle_hist",
     "Reference", "load_reference", "percent_error", "data_dir", "match_reference",
     "dixon_1988_spheres", "dixon_1988_cylinders", "benyahia_oneill_2005_spheres",
     "benyahia_oneill_2005_cylinders", "de_klerk_2003_spheres", "mueller_1992_spheres",

@@ -1,13 +1,16 @@
-"""Orientation of the pellet axes near the column wall and in the bulk.
+"""Orientation of the pellet axes near the column wall and in the bulk, and the pellet count.
 
-A metric of a bed's particle table (``axis_z``, ``axis_y``, ``axis_x``),
-pooled over the repeats of one bed and algorithm.
+A metric of any bed's particle table (``z_mm``, ``y_mm``, ``x_mm``,
+``axis_z``, ``axis_y``, ``axis_x``): a simulated bed's, or a measured bed's
+after :func:`bedscan.segment` found its pellets. The same function reads
+both, pooled over the repeats of one bed and algorithm. Pellets without an
+axis (spheres: NaN) count in the pellet number but not in the orientation.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
@@ -15,7 +18,8 @@ import numpy as np
 from ._bed import Bed
 from ._writers import to_jsonable
 
-__all__ = ["Orientation", "orientation", "NEAR_WALL_DP", "PARALLEL_COS", "N_BINS"]
+__all__ = ["Orientation", "orientation", "NEAR_WALL_DP", "PARALLEL_COS", "N_BINS", "ANGLE_EDGES_DEG",
+           "isotropic_angle_hist"]
 
 NEAR_WALL_DP = 1.0
 """A pellet is near the wall when its centre lies within this many dp of the column wall."""
@@ -24,6 +28,14 @@ PARALLEL_COS = 0.5
 parallel to the wall (angle to the normal > 60 deg; an isotropic axis: fraction 0.5)."""
 N_BINS = 10
 """Bins of the |cos| histograms on [0, 1]."""
+ANGLE_EDGES_DEG = np.linspace(0.0, 90.0, 10)
+"""Edges of the histogram of the axis angle to the vertical (10-degree bins)."""
+
+
+def isotropic_angle_hist() -> np.ndarray:
+    """Share of isotropic axes per bin of :data:`ANGLE_EDGES_DEG` (``cos a0 - cos a1``)."""
+    c = np.cos(np.radians(ANGLE_EDGES_DEG))
+    return c[:-1] - c[1:]
 
 
 @dataclass(frozen=True)
@@ -36,7 +48,14 @@ class Orientation:
     Histograms are fractions of pellets in ``N_BINS`` bins on [0, 1] (an
     isotropic axis gives a flat 1/N_BINS). Only pellets whose centre lies in
     the bulk slices count; bulk pellets are more than ``NEAR_WALL_DP`` from
-    the wall and from every insert surface.
+    the wall and from every insert surface. "Parallel to the wall" is an
+    axis at more than 60 degrees to the radial direction through the pellet
+    centre (the column wall's normal there), near the wall and in the bulk
+    alike (isotropic axes: 0.5). ``hist_angle_z_deg`` is the share of every
+    counted pellet with an axis per bin of :data:`ANGLE_EDGES_DEG` (isotropic:
+    :func:`isotropic_angle_hist`). ``pellets_per_cm3`` is the number of
+    pellet centres in the counted heights per packing-space volume there
+    (the column less its tubes, from the geometry).
     """
 
     n_near_wall: int
@@ -50,15 +69,22 @@ class Orientation:
     fraction_parallel_to_wall: float
     fraction_vertical_near_wall: float
     fraction_vertical_bulk: float
+    fraction_parallel_to_wall_bulk: float = math.nan
+    hist_angle_z_deg: np.ndarray = field(default_factory=lambda: np.full(len(ANGLE_EDGES_DEG) - 1, np.nan))
+    n_counted: int = 0
+    volume_cm3: float = 0.0
+    pellets_per_cm3: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         return {k: to_jsonable(getattr(self, k)) for k in self.__dataclass_fields__}
 
 
-def _hist(values: np.ndarray) -> np.ndarray:
+def _hist(values: np.ndarray, edges: np.ndarray | None = None) -> np.ndarray:
+    if edges is None:
+        edges = np.linspace(0.0, 1.0, N_BINS + 1)
     if values.size == 0:
-        return np.full(N_BINS, np.nan)
-    counts, _ = np.histogram(np.clip(values, 0.0, 1.0), bins=N_BINS, range=(0.0, 1.0))
+        return np.full(len(edges) - 1, np.nan)
+    counts, _ = np.histogram(np.clip(values, edges[0], edges[-1]), bins=edges)
     return counts.astype(np.float64) / values.size
 
 
@@ -73,7 +99,8 @@ def orientation(beds: Sequence[Bed], z_ranges_mm: Sequence[tuple[float, float]],
     Parameters
     ----------
     beds : sequence of Bed
-        Simulated beds with a particle table (``axis_z``, ``axis_y``, ``axis_x``).
+        Beds with a particle table (simulated, or segmented measured beds);
+        beds without one add nothing.
     z_ranges_mm : sequence of (lo, hi)
         Per bed, the heights whose pellets count (the bulk slices).
     near_wall_dp : float, optional
@@ -95,11 +122,18 @@ def orientation(beds: Sequence[Bed], z_ranges_mm: Sequence[tuple[float, float]],
     >>> o = orientation([bed], [(0.0, 10.0)])
     >>> (o.n_near_wall, o.n_bulk, o.fraction_parallel_to_wall, o.mean_cos_z_bulk)
     (1, 1, 1.0, 0.0)
+    >>> round(o.pellets_per_cm3, 4)    # 2 centres in 10 mm of a 10 mm radius column
+    0.6366
     """
-    cz_w, cz_b, cn_w = [], [], []
+    cz_w, cz_b, cn_w, cn_b, cz_all = [], [], [], [], []
+    n_counted, volume_mm3 = 0, 0.0
     for bed, (lo, hi) in zip(beds, z_ranges_mm):
         t = bed.particles
-        if t is None or len(t) == 0:
+        space = math.pi * (bed.radius_mm ** 2 - sum(r * r for _, _, r in bed.inserts_mm))
+        if t is None:
+            continue
+        volume_mm3 += space * max(hi - lo, 0.0)
+        if len(t) == 0:
             continue
         dp = bed.particle_diameter_mm
         cy, cx = bed.axis_yx_mm
@@ -109,8 +143,11 @@ def orientation(beds: Sequence[Bed], z_ranges_mm: Sequence[tuple[float, float]],
         r = np.hypot(dy, dx)
         a = np.stack([t["axis_z"].to_numpy(np.float64), t["axis_y"].to_numpy(np.float64),
                       t["axis_x"].to_numpy(np.float64)], axis=1)
-        a /= np.linalg.norm(a, axis=1, keepdims=True)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            a /= np.linalg.norm(a, axis=1, keepdims=True)
         inside = (z >= lo) & (z <= hi)
+        n_counted += int(inside.sum())
+        inside &= np.isfinite(a).all(axis=1)      # pellets without an axis: counted, not oriented
         near = inside & (bed.radius_mm - r <= near_wall_dp * dp)
         far_ins = np.ones(len(t), dtype=bool)
         for (iy, ix, ir) in bed.inserts_mm:
@@ -123,9 +160,13 @@ def orientation(beds: Sequence[Bed], z_ranges_mm: Sequence[tuple[float, float]],
         cz_w.append(cz[near])
         cz_b.append(cz[bulk])
         cn_w.append(cos_wall[near])
+        cn_b.append(cos_wall[bulk])
+        cz_all.append(cz[inside])
     czw = np.concatenate(cz_w) if cz_w else np.zeros(0)
     czb = np.concatenate(cz_b) if cz_b else np.zeros(0)
     cnw = np.concatenate(cn_w) if cn_w else np.zeros(0)
+    cnb = np.concatenate(cn_b) if cn_b else np.zeros(0)
+    angle = np.degrees(np.arccos(np.clip(np.concatenate(cz_all), 0.0, 1.0))) if cz_all else np.zeros(0)
     vertical = math.cos(math.radians(30.0))
     return Orientation(
         n_near_wall=int(czw.size), n_bulk=int(czb.size),
@@ -133,4 +174,8 @@ def orientation(beds: Sequence[Bed], z_ranges_mm: Sequence[tuple[float, float]],
         mean_cos_z_near_wall=_mean(czw), mean_cos_z_bulk=_mean(czb), mean_cos_wall_near_wall=_mean(cnw),
         fraction_parallel_to_wall=_mean((cnw < PARALLEL_COS).astype(np.float64)),
         fraction_vertical_near_wall=_mean((czw > vertical).astype(np.float64)),
-        fraction_vertical_bulk=_mean((czb > vertical).astype(np.float64)))
+        fraction_vertical_bulk=_mean((czb > vertical).astype(np.float64)),
+        fraction_parallel_to_wall_bulk=_mean((cnb < PARALLEL_COS).astype(np.float64)),
+        hist_angle_z_deg=_hist(angle, ANGLE_EDGES_DEG), n_counted=n_counted,
+        volume_cm3=volume_mm3 / 1000.0,
+        pellets_per_cm3=n_counted / (volume_mm3 / 1000.0) if volume_mm3 > 0 else math.nan)
