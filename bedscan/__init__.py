@@ -13,7 +13,7 @@ from ._load import ScanError, Sections, load_sections
 from ._pellets import (PELLET_COLUMNS, ParticleMatch, SegmentError, axis_quaternions, match_particles,
                        segment)
 from ._pellets_qa import write_segment_qa
-from ._picture import PictureError, picture, picture_png, write_picture
+from ._picture import PictureError, picture, picture_png, pictures_side_by_side, write_picture
 from ._render import RenderTruth, render
 from ._scan import scan
 from ._synthetic import cylinder_bed, procedural_bed
@@ -24,4 +24,4 @@ __all__ = ["__version__", "scan", "render", "ScanError", "Sections", "load_secti
            "write_stl", "write_poses", "read_poses", "PelletSurfaces", "ExportError",
            "segment", "SegmentError", "PELLET_COLUMNS", "match_particles", "ParticleMatch",
            "axis_quaternions", "write_segment_qa",
-           "picture", "picture_png", "write_picture", "PictureError"]
+           "picture", "picture_png", "write_picture", "pictures_side_by_side", "PictureError"]

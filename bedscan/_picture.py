@@ -23,7 +23,7 @@ import logging
 import math
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -31,7 +31,8 @@ from compare import SOLID, Bed, BedscanError, atomic_path
 
 from compare import __version__
 
-__all__ = ["picture", "picture_png", "write_picture", "PictureError", "DEFAULT_SIZE"]
+__all__ = ["picture", "picture_png", "write_picture", "pictures_side_by_side", "PictureError",
+           "DEFAULT_SIZE"]
 
 log = logging.getLogger(__name__)
 
@@ -431,3 +432,30 @@ def write_picture(path: str | os.PathLike, bed: Bed, **options: Any) -> Path:
     log.info("wrote a %s picture of %s (bedscan %s)", "cut-away" if options.get("cutaway") else
              "transparent-wall", path, __version__)
     return path
+
+
+def pictures_side_by_side(beds: Sequence[tuple[str, Bed]], *, size: Any = (800, 600),
+                          cutaway: bool = True) -> bytes:
+    """Several beds' :func:`picture` in one row, each titled, as PNG bytes (for reports).
+
+    Parameters
+    ----------
+    beds : sequence of (title, Bed)
+    size : (width, height) or "WxH", optional
+        Size of each picture.
+    cutaway : bool, optional
+        See :func:`picture`.
+    """
+    import cv2
+
+    if not beds:
+        raise PictureError("no bed to draw")
+    tiles = []
+    for title, bed in beds:
+        img = np.ascontiguousarray(picture(bed, cutaway=cutaway, size=size, where=title)[:, :, ::-1])
+        cv2.putText(img, title[:60], (12, 30), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (30, 30, 30), 2, cv2.LINE_AA)
+        tiles.append(img)
+    ok, buf = cv2.imencode(".png", np.concatenate(tiles, axis=1), [cv2.IMWRITE_PNG_COMPRESSION, 6])
+    if not ok:
+        raise PictureError("could not encode the picture as PNG")
+    return buf.tobytes()

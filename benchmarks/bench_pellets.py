@@ -167,7 +167,7 @@ def timing(path: Path, repeats: int) -> None:
     bed = read_bed(path)
     print(f"segment {bed.shape[0]} x {bed.shape[1]} x {bed.shape[2]} ({runs[0]['pellets']} pellets), "
           f"{repeats} fresh processes: wall median {statistics.median(r['wall_s'] for r in runs):.1f} s "
-          f"({', '.join(f'{r['wall_s']:.1f}' for r in runs)}), CPU median "
+          f"({', '.join(format(r['wall_s'], '.1f') for r in runs)}), CPU median "
           f"{statistics.median(r['cpu_s'] for r in runs):.1f} s, peak resident memory "
           f"{max(r['peak_rss_gb'] for r in runs):.2f} GB (of which "
           f"{runs[0]['rss_after_read_gb']:.2f} GB before segmenting: interpreter, libraries, the bed)",

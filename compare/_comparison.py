@@ -258,6 +258,21 @@ class Comparison:
     parameters: dict[str, Any] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
 
+    def orientation(self) -> dict[str, Any]:
+        """:func:`compare.orientation` of the measured bed and of each predicted group.
+
+        Keys ``"measured"`` and each group's source; every bed counts the
+        pellets whose centre lies in its own bulk slices, the repeats of a
+        group pooled. A bed without a particle table counts none
+        (``n_counted == 0``).
+        """
+        from ._orientation import orientation
+
+        out = {"measured": orientation([self.measured.bed], [self.measured.bulk.z_range_mm])}
+        for g in self.groups:
+            out[g.source] = orientation([b.bed for b in g.beds], [b.bulk.z_range_mm for b in g.beds])
+        return out
+
     def group(self, source: str) -> GroupSummary:
         """The group of predicted beds with this ``source``."""
         for g in self.groups:

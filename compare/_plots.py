@@ -23,10 +23,10 @@ from ._bed import INSERT, OUTSIDE, SOLID, VOID
 from ._comparison import BedSummary, Comparison
 from ._features import tube_band_dp
 from ._html import SOURCE_LABELS
-from ._orientation import N_BINS, Orientation
+from ._orientation import ANGLE_EDGES_DEG, N_BINS, Orientation, isotropic_angle_hist
 
 __all__ = ["plot_radial", "plot_axial", "plot_slices", "plot_orientation", "plot_resolution",
-           "SERIES_STYLES"]
+           "plot_axis_angles", "SERIES_STYLES"]
 
 _OKABE_ITO = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9")
 SERIES_STYLES: dict[str, dict[str, Any]] = {
@@ -311,4 +311,45 @@ def plot_resolution(points: Sequence[Any], name: str, measured: float | None,
         ax.set_ylabel("bulk voidage (-)")
         ax.set_title(f"{name}: resolution convergence (DigiCGP)")
         fig.legend(loc="outside lower center", ncols=2, frameon=False)
+        return _png(fig)
+
+
+def plot_axis_angles(panels: Sequence[tuple[str, Sequence[tuple[str, str, Orientation]]]]) -> bytes:
+    """Histograms of the axis angle to the vertical, measured against predicted, as PNG bytes.
+
+    ``panels`` is one ``(title, [(source, label, orientation), ...])`` per
+    panel; ``source`` picks the style (measured: symbols on the bin centres,
+    DigiCGP solid, DigiPac dashed). The isotropic share of each bin
+    (``cos a0 - cos a1``) is dotted.
+    """
+    import matplotlib
+
+    edges = ANGLE_EDGES_DEG
+    mids = 0.5 * (edges[:-1] + edges[1:])
+    iso = isotropic_angle_hist()
+    with matplotlib.rc_context(_RC):
+        n = max(len(panels), 1)
+        cols = min(n, 2)
+        rows = int(math.ceil(n / cols))
+        fig = _figure(4.6 * cols, 3.1 * rows + 0.5)
+        axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False).ravel())
+        for ax, (title, series) in zip(axes, panels):
+            ax.stairs(iso, edges, color="0.5", linewidth=0.9, linestyle=":", label="isotropic")
+            for k, (source, label, o) in enumerate(series):
+                st = _style(source, k)
+                st["label"] = f"{label} (n={o.n_counted})"
+                h = o.hist_angle_z_deg
+                if source == "measured":
+                    ax.plot(mids, h, **st)
+                else:
+                    ax.stairs(h, edges, linewidth=1.6, **{k2: v for k2, v in st.items()
+                                                          if k2 not in ("marker", "mfc")})
+            ax.set_title(title, fontsize=10)
+            ax.set_xlim(0, 90)
+            ax.set_xticks(edges[::3])
+            ax.set_xlabel("axis angle to vertical (deg)")
+            ax.set_ylabel("share of pellets")
+            ax.legend(frameon=False, fontsize=8, loc="upper left")
+        for ax in axes[len(panels):]:
+            ax.set_visible(False)
         return _png(fig)

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
+import numpy as np
 import pandas as pd
 
 from ._bed import Bed
@@ -40,7 +41,8 @@ from ._correlations import (benyahia_oneill_2005_cylinders, benyahia_oneill_2005
 from ._comparison import Comparison
 from ._errors import BedscanError
 from ._html import CSS, img, num, pm, source_label, table, text
-from ._plots import plot_axial, plot_radial, plot_slices
+from ._orientation import NEAR_WALL_DP, Orientation
+from ._plots import plot_axial, plot_axis_angles, plot_radial, plot_slices
 from ._reference import Reference, load_reference, match_reference, paper_features, percent_error
 from ._version import __version__
 from ._writers import write_csv, write_json, write_text
@@ -174,6 +176,38 @@ def _correlations_html(c: Comparison) -> str:
                           "(plain tubes: no inserts; cylinders assumed equilateral; for scale only).")
 
 
+def _orientation_rows(c: Comparison, orient: dict[str, Orientation]) -> list[list[str]]:
+    rows = []
+    for key, label in [("measured", f"Measured: {c.measured.label}")] + \
+            [(g.source, f"{source_label(g.source)} (n={g.n})") for g in c.groups]:
+        o = orient[key]
+        rows.append([html.escape(label), str(o.n_counted), num(o.pellets_per_cm3, 3), str(o.n_near_wall),
+                     num(o.fraction_parallel_to_wall), str(o.n_bulk), num(o.fraction_parallel_to_wall_bulk),
+                     num(o.mean_cos_z_bulk), num(o.fraction_vertical_bulk)])
+    return rows
+
+
+def _orientation_html(c: Comparison, orient: dict[str, Orientation], figure: bytes | None) -> str:
+    cols = ["Bed", "pellets counted", "pellets per cm\u00b3", "near-wall pellets",
+            "parallel to wall (near wall)", "bulk pellets", "parallel to wall (bulk)",
+            "mean |cos| to column axis (bulk)", "within 30\u00b0 of vertical (bulk)"]
+    parts = [table(cols, _orientation_rows(c, orient), table_id="orientation",
+                   caption=f"Pellets whose centre lies in each bed's bulk slices (repeats pooled). Near "
+                           f"the wall: centre within {NEAR_WALL_DP:g} dp of it; bulk: farther than that from "
+                           f"the wall and every tube. Parallel to the wall: axis more than 60\u00b0 from "
+                           f"the radial direction (isotropic axes: 0.5). Pellets per cm\u00b3 of packing "
+                           f"space (the column less its tubes).")]
+    if orient["measured"].n_counted == 0:
+        parts.append("<p class='note'>The measured bed has no particle table, so its pellets are not "
+                     "counted or oriented here: <code>bedscan segment</code> finds the individual "
+                     "pellets of a scanned bed and writes a bed file with their table.</p>")
+    if figure is not None:
+        parts.append(img(figure, "Axis angle to the vertical of every counted pellet, share per "
+                                 "10\u00b0 bin: measured as symbols, DigiCGP solid, DigiPac dashed, "
+                                 "isotropic axes dotted.", "plot-orientation"))
+    return "\n".join(parts)
+
+
 def _provenance_html(c: Comparison) -> str:
     rows = []
     for role, s in [("measured", c.measured)] + [("predicted", b) for g in c.groups for b in g.beds]:
@@ -189,7 +223,8 @@ def _provenance_html(c: Comparison) -> str:
 
 
 def _html_page(c: Comparison, figures: dict[str, bytes], ref_row: pd.Series | None, bed_name: str | None,
-               paper: list[dict[str, Any]], notes: Iterable[str], version: str) -> str:
+               paper: list[dict[str, Any]], notes: Iterable[str], version: str,
+               orient: dict[str, Orientation]) -> str:
     m = c.measured
     groups_txt = ", ".join(f"{source_label(g.source)} (n={g.n})" for g in c.groups)
     match = (f"The measured bed matches the paper's bed <b>{html.escape(bed_name)}</b>; the paper's values "
@@ -225,6 +260,16 @@ def _html_page(c: Comparison, figures: dict[str, bytes], ref_row: pd.Series | No
         img(figures["slices"], "A measured and a predicted slice at about the same height (the measured "
                                 "bed's middle bulk slice; each prediction's nearest bulk slice), "
                                 "with scale bars in mm.", "plot-slices"),
+        "<h2>Orientation of the pellet axes</h2>",
+        _orientation_html(c, orient, figures.get("orientation")),
+    ]
+    if "3d" in figures:
+        parts += ["<h2>3-D picture</h2>",
+                  img(figures["3d"], "The beds in 3-D (bedscan picture): exact pellet surfaces from the "
+                                     "particle table coloured by the axis angle to the vertical, or the "
+                                     "voxel surface of the solid where a bed has no table; tubes grey, "
+                                     "column wall cut away over the quarter facing the viewer.", "plot-3d")]
+    parts += [
         "<h2>Published correlations</h2>", _correlations_html(c),
         "<h2>Inputs</h2>", _provenance_html(c),
     ]
@@ -249,7 +294,8 @@ def _axial_frame(c: Comparison) -> pd.DataFrame:
 
 
 def write_report(comparison: Comparison, out_dir: str | os.PathLike, *,
-                 reference: str | Reference | None = "auto", notes: Iterable[str] = ()) -> ReportFiles:
+                 reference: str | Reference | None = "auto", notes: Iterable[str] = (),
+                 picture_png: bytes | None = None) -> ReportFiles:
     """Write the comparison's tables, summary and HTML report into ``out_dir``.
 
     Parameters
@@ -266,6 +312,9 @@ def write_report(comparison: Comparison, out_dir: str | os.PathLike, *,
         a :class:`Reference` is matched automatically; ``None`` shows none.
     notes : iterable of str, optional
         Extra lines for the report's notes (e.g. reduced demo settings).
+    picture_png : bytes, optional
+        A 3-D picture of the beds (PNG, e.g. from :func:`bedscan.picture_png`),
+        shown as the image ``plot-3d``.
 
     Returns
     -------
@@ -304,11 +353,18 @@ def write_report(comparison: Comparison, out_dir: str | os.PathLike, *,
     paper = paper_features(ref, bed_name)
     notes = [f"Geometry: {w}." for w in comparison.warnings] + list(notes) + ([auto_note] if auto_note else [])
 
+    orient = comparison.orientation()
     figures = {
         "radial": plot_radial(comparison, paper_features=paper),
         "axial": plot_axial(comparison),
         "slices": plot_slices(comparison),
     }
+    series = [(k, "measured" if k == "measured" else source_label(k), o) for k, o in orient.items()
+              if o.n_counted > 0 and np.isfinite(o.hist_angle_z_deg).all()]
+    if series:
+        figures["orientation"] = plot_axis_angles([("All counted pellets", series)])
+    if picture_png is not None:
+        figures["3d"] = picture_png
     files = ReportFiles(
         html=out / "report.html", metrics_csv=out / "metrics.csv", errors_csv=out / "errors.csv",
         radial_csv=out / "radial.csv", axial_csv=out / "axial.csv", summary_json=out / "summary.json",
@@ -321,6 +377,7 @@ def write_report(comparison: Comparison, out_dir: str | os.PathLike, *,
         "format": "bedscan-compare/1",
         "version": __version__,
         **comparison.to_dict(),
+        "orientation": {k: o.to_dict() for k, o in orient.items()},
         "reference": None if bed_name is None else {
             "bed": bed_name,
             "table1": ref_row.to_dict(),
@@ -330,5 +387,6 @@ def write_report(comparison: Comparison, out_dir: str | os.PathLike, *,
         "files": {k: Path(v).name for k, v in files.__dict__.items() if isinstance(v, Path)},
     }
     write_json(files.summary_json, summary)
-    write_text(files.html, _html_page(comparison, figures, ref_row, bed_name, paper, notes, __version__))
+    write_text(files.html, _html_page(comparison, figures, ref_row, bed_name, paper, notes, __version__,
+                                      orient))
     return files

@@ -19,8 +19,8 @@ import sys
 
 from compare import BedscanError, __version__
 
-COMMANDS = ("metrics", "compare", "regress", "sweep", "export", "simulate", "scan", "render", "demo",
-            "validate")
+COMMANDS = ("metrics", "compare", "regress", "sweep", "export", "simulate", "scan", "segment", "render",
+            "picture", "demo", "validate")
 """Subcommands (modules of this package), in the order ``--help`` lists them."""
 
 EXIT_BAD_INPUT = 2

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from compare import compare_beds, read_bed, write_report
+from compare import read_bed
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -23,17 +23,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--reference", default="auto", metavar="BED|auto|none",
                    help="show the paper's values of this bed (TA1, TA2, OA1, OA2); 'auto' (default) "
                         "when the measured geometry matches one; 'none' never")
+    p.add_argument("--no-picture", action="store_true", help="no 3-D picture of the beds")
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     measured = read_bed(args.measured)
     predicted = [read_bed(p) for p in args.predicted]
-    comparison = compare_beds(measured, predicted, n_rings=args.rings,
-                              radial_slices=args.radial_slices, labels=list(args.predicted),
-                              measured_label=str(args.measured))
+    from bedscan.workflows import compare_report
+
     reference = None if args.reference.lower() == "none" else args.reference
-    files = write_report(comparison, args.out, reference=reference)
+    comparison, files = compare_report(measured, predicted, args.out, labels=list(args.predicted),
+                                       measured_label=str(args.measured), n_rings=args.rings,
+                                       radial_slices=args.radial_slices, reference=reference,
+                                       picture=not args.no_picture)
     m = comparison.measured
     for w in comparison.warnings:
         print(f"warning: {w}")

@@ -4,18 +4,21 @@
   validate them against Table 1 (:func:`compare.validation_from_beds`);
 * :func:`regress`: rebuild the reference beds (stored file, packing, scan)
   and check their metrics against the stored ones;
+* :func:`compare_report`: compare predicted beds with a measured bed, draw
+  them in 3-D and write the report;
 * :func:`run_demo`: scan the sample sections, pack the matching bed, compare,
   write the report.
 
 ``import bedscan`` does not import this package; the command line does.
 """
 
+from .compare import compare_report
 from .demo import DEFAULT_OUT, DEMO_REPEATS, DEMO_VOXELS_PER_DP, DemoError, DemoResult, SampleSet, find_samples, run_demo
 from .regress import (FORMAT, METRICS, BedCheck, Drift, RegressError, RegressResult, bed_regress_metrics,
                       default_folder, regress)
 from .validate import run_validation
 
-__all__ = ["run_validation", "regress", "RegressResult", "RegressError", "BedCheck", "Drift",
+__all__ = ["run_validation", "compare_report", "regress", "RegressResult", "RegressError", "BedCheck", "Drift",
            "bed_regress_metrics", "default_folder", "METRICS", "FORMAT",
            "run_demo", "DemoResult", "DemoError", "find_samples", "SampleSet",
            "DEMO_VOXELS_PER_DP", "DEMO_REPEATS", "DEFAULT_OUT"]
