@@ -158,6 +158,11 @@ class ValidationResult:
     parameters: dict[str, Any] = field(default_factory=dict)
     orientation_png: bytes | None = None
     resolution_png: bytes | None = None
+    measured_orientation: dict[str, Orientation] = field(default_factory=dict)
+    """Per bed name: :func:`compare.orientation` of a measured bed with a particle table (a scanned
+    bed after :func:`bedscan.segment`), shown beside the predictions."""
+    picture_png: bytes | None = None
+    """A 3-D picture of the beds (the report's image ``plot-3d``)."""
 
     @property
     def targets(self) -> tuple[Target, ...]:

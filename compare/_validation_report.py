@@ -18,6 +18,7 @@ import pandas as pd
 from ._comparison import GroupSummary
 from ._html import CSS, img, num, pm, source_label, table
 from ._orientation import NEAR_WALL_DP, PARALLEL_COS
+from ._plots import plot_axis_angles
 from ._reference import percent_error
 from ._validation import (ALGORITHMS, CALIBRATION, PlainValidation, Target, ValidationError,
                           ValidationResult, slices_text)
@@ -117,20 +118,40 @@ def _pass(t: Target) -> str:
     return ("<b style='color:#1a7f37'>PASS</b>" if t.passed else "<b style='color:#b42318'>FAIL</b>")
 
 
+def _orientation_items(result: ValidationResult) -> list[tuple[str, dict[str, Any]]]:
+    """Per bed: its orientations, the measured (segmented) bed's first when there is one."""
+    items = []
+    for name, orient in ([(b.name, b.orientation) for b in result.beds]
+                         + [(p.name, p.orientation) for p in result.plain if p.shape == "cylinder"]):
+        both = {}
+        if name in result.measured_orientation:
+            both["measured"] = result.measured_orientation[name]
+        both.update({a: orient[a] for a in ("digicgp", "digipac") if a in orient})
+        items.append((name, both))
+    return items
+
+
 def _orientation_rows(result: ValidationResult) -> list[list[str]]:
     rows = []
-    items = [(b.name, b.orientation) for b in result.beds]
-    items += [(p.name, p.orientation) for p in result.plain if p.shape == "cylinder"]
-    for name, orient in items:
-        for alg in ("digicgp", "digipac"):
-            o = orient.get(alg)
-            if o is None:
-                continue
-            rows.append([name, source_label(alg), str(o.n_near_wall), num(o.fraction_parallel_to_wall),
-                         num(o.mean_cos_wall_near_wall), num(o.mean_cos_z_near_wall),
-                         num(o.fraction_vertical_near_wall), str(o.n_bulk), num(o.mean_cos_z_bulk),
+    for name, orient in _orientation_items(result):
+        for src, o in orient.items():
+            label = "measured (segmented)" if src == "measured" else source_label(src)
+            rows.append([name, label, str(o.n_counted), num(o.pellets_per_cm3), str(o.n_near_wall),
+                         num(o.fraction_parallel_to_wall), num(o.mean_cos_wall_near_wall),
+                         num(o.mean_cos_z_near_wall), num(o.fraction_vertical_near_wall), str(o.n_bulk),
+                         num(o.fraction_parallel_to_wall_bulk), num(o.mean_cos_z_bulk),
                          num(o.fraction_vertical_bulk)])
     return rows
+
+
+def _angle_png(result: ValidationResult) -> bytes | None:
+    panels = []
+    for name, orient in _orientation_items(result):
+        series = [(src, "measured (segmented)" if src == "measured" else source_label(src), o)
+                  for src, o in orient.items() if o.n_counted and np.isfinite(o.hist_angle_z_deg).all()]
+        if series:
+            panels.append((name, series))
+    return plot_axis_angles(panels) if panels else None
 
 
 def _html(result: ValidationResult) -> str:
@@ -207,14 +228,29 @@ def _html(result: ValidationResult) -> str:
             f"axis gives a flat histogram (|cos| uniform). 'Parallel to the wall': |cos| to the normal &lt; "
             f"{PARALLEL_COS:g} (isotropic: 0.5); 'vertical': |cos| to z &gt; cos 30&deg; (isotropic: "
             f"0.134).</p>",
-            table(["Bed", "Model", "near-wall pellets", "fraction parallel to wall",
-                    "mean |cos| to wall normal", "mean |cos| to z (near wall)", "fraction vertical (near wall)",
-                    "bulk pellets", "mean |cos| to z (bulk)", "fraction vertical (bulk)"],
+            table(["Bed", "Model", "pellets counted", "pellets per cm\u00b3", "near-wall pellets",
+                    "fraction parallel to wall", "mean |cos| to wall normal", "mean |cos| to z (near wall)",
+                    "fraction vertical (near wall)", "bulk pellets", "fraction parallel to wall (bulk)",
+                    "mean |cos| to z (bulk)", "fraction vertical (bulk)"],
                    _orientation_rows(result), table_id="orientation",
-                   caption="Pooled over repeats; isotropic: mean |cos| 0.5."),
+                   caption="Pooled over repeats; isotropic: mean |cos| 0.5. Pellets per cm\u00b3: centres in "
+                           "the bulk slices per packing-space volume there (column less tubes). A measured "
+                           "row appears where a segmented scan of the bed was given (bedscan validate "
+                           "--measured NAME=BED.tif); the paper's beds were measured as phase stacks only."),
             img(result.orientation_png, "Histograms of |cos| (fraction of pellets per bin); DigiCGP solid, "
                                          "DigiPac dashed, isotropic dotted.", "plot-orientation"),
         ]
+        angles = _angle_png(result)
+        if angles is not None:
+            parts.append(img(angles, "Axis angle to the vertical of every counted pellet, share per 10\u00b0 "
+                                     "bin: a measured (segmented) bed as symbols, DigiCGP solid, DigiPac "
+                                     "dashed, isotropic axes dotted.", "plot-axis-angle"))
+    if result.picture_png is not None:
+        parts += ["<h2>3-D picture</h2>",
+                  img(result.picture_png, "One repeat of the first bed in 3-D (bedscan picture): exact pellet "
+                                          "surfaces coloured by the axis angle to the vertical; tubes grey; the "
+                                          "column wall and the pellets in the quarter facing the viewer cut "
+                                          "away.", "plot-3d")]
     if result.plain:
         prow = []
         for pv in result.plain:
@@ -279,6 +315,8 @@ def _summary(result: ValidationResult) -> dict[str, Any]:
             "percent_error": {a: b.percent_error(a) for a in ALGORITHMS},
             "groups": {g.source: group(g) for g in b.comparison.groups},
             "orientation": {k: v.to_dict() for k, v in b.orientation.items()},
+            "measured_orientation": (result.measured_orientation[b.name].to_dict()
+                                     if b.name in result.measured_orientation else None),
             "targets": [t.to_dict() for t in b.targets],
         }
     plain = {p.name: {"spec": p.spec, "shape": p.shape, "correlations": p.correlations,

@@ -41,6 +41,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rings", type=int, default=50, help="radial rings (default 50)")
     p.add_argument("--radial-slices", choices=("all", "bulk"), default="all",
                    help="rings over every slice below the free surface (default, the paper) or the bulk slices")
+    p.add_argument("--measured", action="append", default=[], metavar="NAME=BED.tif",
+                   help="a segmented scan of one of the beds (bedscan segment): its pellet orientation and "
+                        "count are shown beside the predictions (repeatable)")
+    p.add_argument("--no-picture", action="store_true", help="no 3-D picture of the beds")
     p.set_defaults(run=run)
 
 
@@ -60,6 +64,14 @@ def run(args: argparse.Namespace) -> int:
     plain = [_spec(n) for n in PLAIN_BEDS] if args.plain else []
     res_bed = None if args.skip_resolution else _spec(RESOLUTION_BED)
 
+    from compare import BedError, read_bed
+
+    measured = {}
+    for item in args.measured:
+        name, sep, path = item.partition("=")
+        if not sep or not name.strip() or not path.strip():
+            raise BedError(f"--measured {item!r}: expected NAME=BED.tif")
+        measured[name.strip()] = read_bed(path.strip())
     Path(args.out).mkdir(parents=True, exist_ok=True)  # fail before the packing, not after it
 
     def progress(line: str) -> None:
@@ -68,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
     result = run_validation(beds, plain=plain, repeats=args.repeats, jobs=args.jobs, seed=args.seed,
                             voxels_per_dp=args.voxels_per_dp, resolution_bed=res_bed,
                             resolutions=resolutions, resolution_repeats=args.resolution_repeats,
-                            n_rings=args.rings, radial_slices=args.radial_slices, progress=progress)
+                            n_rings=args.rings, radial_slices=args.radial_slices, measured=measured,
+                            picture=not args.no_picture, progress=progress)
     files = write_validation(result, args.out)
     for b in result.beds:
         cgp, pac = b.group("digicgp"), b.group("digipac")

@@ -9,14 +9,16 @@ them; :func:`compare.write_validation` writes the report.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
 from dataclasses import dataclass
-from typing import Any, Callable, Literal, Sequence
+from typing import Any, Callable, Literal, Mapping, Sequence
 
-from compare import (Bed, BedRepeats, Reference, ValidationError, ValidationResult, bulk_voidage,
-                     load_reference, validation_from_beds)
+from bedscan import PictureError, pictures_side_by_side
+from compare import (Bed, BedRepeats, BedscanError, Reference, ValidationError, ValidationResult, bulk_voidage,
+                     load_reference, orientation, validation_from_beds)
 from simulate import ALGORITHMS, BedSpec, executor, pack_repeat, spec_to_dict, spec_with
 
 __all__ = ["run_validation"]
@@ -67,6 +69,7 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
                    resolution_bed: BedSpec | None = None, resolutions: Sequence[float] = (8, 12, 16, 24),
                    resolution_repeats: int | None = None, n_rings: int = 50,
                    radial_slices: Literal["bulk", "all"] = "all", reference: Reference | None = None,
+                   measured: Mapping[str, Bed] | None = None, picture: bool = True,
                    progress: Callable[[str], None] | None = None) -> ValidationResult:
     """Pack the paper's beds (and plain tubes, and a resolution series) and measure them.
 
@@ -101,6 +104,14 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
         every slice below the free surface) or the bulk slices.
     reference : Reference, optional
         The paper's values (default :func:`compare.load_reference`).
+    measured : mapping of bed name to Bed, optional
+        Measured beds with a particle table (scanned beds after
+        :func:`bedscan.segment`) of some of ``beds``: their orientation and
+        pellet count are shown beside the predictions.
+    picture : bool, optional
+        Draw one DigiCGP and one DigiPac repeat of the first bed in 3-D (the
+        report's ``plot-3d``); skipped with a warning where this machine has
+        no off-screen OpenGL context.
     progress : callable, optional
         Called with one line per finished repeat.
 
@@ -129,6 +140,14 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
                                   f"{list(reference.table1.index)}")
     if not beds and not plain and resolution_bed is None:
         raise ValidationError("nothing to validate: no beds, no plain beds, no resolution series")
+    measured = dict(measured or {})
+    for name, bed in measured.items():
+        if name not in {s.name for s in beds}:
+            raise ValidationError(f"measured bed {name!r}: not one of the beds validated "
+                                  f"{[s.name for s in beds]}")
+        if bed.particles is None or len(bed.particles) == 0:
+            raise ValidationError(f"measured bed {name!r}: has no particle table (run bedscan segment "
+                                  f"on the scanned bed first)")
 
     def at(spec: BedSpec, vpd: float | None) -> BedSpec:
         return spec if vpd is None else spec_with(spec, "lattice.voxels_per_dp", float(vpd))
@@ -176,10 +195,28 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
         "resolution_repeats": res_n if resolution_bed is not None else None,
         "resolutions": [float(v) for v in resolutions] if resolution_bed is not None else [],
     }
-    return validation_from_beds(
+    result = validation_from_beds(
         [repeats_of(s, repeats) for s in main], [repeats_of(s, repeats) for s in plain_specs],
         resolution_bed=None if resolution_bed is None else resolution_bed.name,
         resolution={float(s.lattice.voxels_per_dp): repeats_of(s, res_n, ("digicgp",)).beds["digicgp"]
                     for s in res_specs},
         resolution_voxels_per_dp=None if resolution_bed is None else float(resolution_bed.lattice.voxels_per_dp),
         n_rings=n_rings, radial_slices=radial_slices, reference=reference, parameters=parameters)
+    extra: dict[str, Any] = {}
+    if measured:
+        oriented = {}
+        for name, bed in measured.items():
+            try:
+                z = bulk_voidage(bed).z_range_mm
+            except BedscanError as exc:
+                raise ValidationError(f"measured bed {name!r}: {exc}") from None
+            oriented[name] = orientation([bed], [z])
+        extra["measured_orientation"] = oriented
+    if picture and result.beds:
+        first = result.beds[0]
+        views = [(f"{first.name}, {alg}", first.group(alg).beds[0].bed) for alg in ("digicgp", "digipac")]
+        try:
+            extra["picture_png"] = pictures_side_by_side(views, size=(800, 600))
+        except PictureError as exc:
+            log.warning("validation report without a 3-D picture: %s", exc)
+    return dataclasses.replace(result, **extra) if extra else result

@@ -26,10 +26,20 @@ TINY_CYL = {"name": "plain_cylinders", "column": {"diameter_mm": 24, "fill_heigh
 
 
 @pytest.fixture(scope="module")
-def result():
+def measured():
+    """A stand-in for a segmented scan of TA1: a packing (another seed) segmented on its lattice."""
+    from bedscan import segment
+
+    sim = pack(spec_from_dict(TINY_TA1), "digicgp", rng=11)
+    return segment(sim.replace(labels=None, particles=None, source="measured"))
+
+
+@pytest.fixture(scope="module")
+def result(measured):
     ta1 = spec_from_dict(TINY_TA1)
     return run_validation([ta1], plain=[spec_from_dict(TINY_SPHERES), spec_from_dict(TINY_CYL)],
-                          repeats=2, jobs=1, resolution_bed=ta1, resolutions=(8, 10))
+                          repeats=2, jobs=1, resolution_bed=ta1, resolutions=(8, 10),
+                          measured={"TA1": measured})
 
 
 @pytest.fixture(scope="module")
@@ -95,7 +105,10 @@ def test_plain_beds_against_the_correlations(result, files):
 
 def test_files_html_and_summary(result, files):
     text = files["html"].read_text()
-    assert text.count("data:image/png;base64,") == 5  # TA1 radial, orientation, 2 plain radial, resolution
+    # TA1 radial, orientation, axis angles, 3-D picture, 2 plain radial, resolution
+    assert text.count("data:image/png;base64,") == 7
+    assert "id='plot-3d'" in text or 'id="plot-3d"' in text
+    assert "plot-axis-angle" in text and "measured (segmented)" in text
     assert text.count(">PASS<") + text.count(">FAIL<") == len(result.targets)
     assert "Calibrated on TA1 only" in text
     assert ("NOT converged" in text) != ("has converged" in text)
@@ -105,6 +118,19 @@ def test_files_html_and_summary(result, files):
     assert len(doc["targets"]) == 5 and doc["resolution"]["points"][0]["voxels_per_dp"] == 8.0
     seeds = [x["seed"] for x in doc["beds"]["TA1"]["groups"]["digipac"]["inputs"]]
     assert seeds == repeat_seeds(3, 2)
+
+
+def test_measured_orientation_beside_the_predictions(result, measured, files):
+    o = result.measured_orientation["TA1"]
+    lo, hi = bulk_voidage(measured).z_range_mm
+    z = measured.particles["z_mm"].to_numpy()
+    assert o.n_counted == int(((z >= lo) & (z <= hi)).sum()) > 0
+    doc = json.loads(files["summary"].read_text())
+    assert doc["beds"]["TA1"]["measured_orientation"]["n_counted"] == o.n_counted
+    with pytest.raises(ValidationError, match="particle table"):
+        run_validation([spec_from_dict(TINY_TA1)], repeats=1, measured={"TA1": measured.replace(particles=None)})
+    with pytest.raises(ValidationError, match="not one of the beds"):
+        run_validation([spec_from_dict(TINY_TA1)], repeats=1, measured={"TA2": measured})
 
 
 def test_bad_arguments():
