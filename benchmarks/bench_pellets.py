@@ -145,16 +145,20 @@ def case(name: str, table: pd.DataFrame, info: dict, tmp: Path, sections: Path |
 
 
 _TIMED = """
-import json, resource, sys, time
+import json, sys, time
 from compare import read_bed
 from bedscan import segment
+
+def hwm_gb():  # this process's peak resident memory (VmHWM; ru_maxrss survives exec on Linux)
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1e6
 bed = read_bed(sys.argv[1])
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+base = hwm_gb()
 t0, c0 = time.perf_counter(), time.process_time()
 seg = segment(bed)
 print(json.dumps({"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
-                  "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6,
-                  "rss_after_read_gb": base / 1e6, "pellets": len(seg.particles)}))
+                  "peak_rss_gb": hwm_gb(), "rss_after_read_gb": base, "pellets": len(seg.particles)}))
 """
 
 
