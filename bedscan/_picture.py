@@ -45,6 +45,8 @@ CUTAWAY_DEG = 90.0
 SUPERSAMPLE = 2
 """The picture is drawn at this many times its size and reduced (anti-aliasing)."""
 MIN_RENDER_PX = 600
+BAR_BAND = 0.12
+"""Share of the picture's height under the scene that holds the colour bar."""
 _AZIMUTH_DEG = -60.0
 _ELEVATION_DEG = 28.0
 _BACKGROUND = (1.0, 1.0, 1.0)
@@ -57,7 +59,7 @@ class PictureError(BedscanError):
     """A picture that cannot be drawn (bad size, no rendering context...)."""
 
 
-def _render_window(width: int, height: int, renderer):
+def _render_window(width: int, height: int, renderers):
     """A rendered off-screen VTK window that needs no display (EGL, else OSMesa)."""
     import vtkmodules.vtkRenderingOpenGL2 as gl  # registers the OpenGL back end
     import vtkmodules.vtkRenderingFreeType  # noqa: F401  (text of the colour bar)
@@ -72,7 +74,8 @@ def _render_window(width: int, height: int, renderer):
         win.SetOffScreenRendering(1)
         win.SetMultiSamples(0)
         win.SetSize(width, height)
-        win.AddRenderer(renderer)
+        for renderer in renderers:
+            win.AddRenderer(renderer)
         try:
             win.Render()
         except Exception as exc:  # noqa: BLE001 (VTK raises whatever the driver gives)
@@ -80,7 +83,8 @@ def _render_window(width: int, height: int, renderer):
             continue
         if win.SupportsOpenGL():
             return win
-        win.RemoveRenderer(renderer)
+        for renderer in renderers:
+            win.RemoveRenderer(renderer)
         errors.append(f"{cls.__name__}: no OpenGL 3.2 context")
     raise PictureError("no off-screen OpenGL context for VTK (tried EGL and OSMesa: "
                        + "; ".join(errors) + "); install Mesa's EGL or OSMesa library")
@@ -191,9 +195,6 @@ def _scalar_bar(lut, title: str):
     bar.SetTitle(title)
     bar.SetNumberOfLabels(4)
     bar.SetOrientationToHorizontal()
-    bar.SetPosition(0.25, 0.02)
-    bar.SetWidth(0.5)
-    bar.SetHeight(0.09)
     for tp in (bar.GetTitleTextProperty(), bar.GetLabelTextProperty()):
         tp.SetColor(0.1, 0.1, 0.1)
         tp.SetFontFamilyToArial()
@@ -307,6 +308,7 @@ def picture(bed: Bed, *, cutaway: bool = False, size: Any = DEFAULT_SIZE,
     table = bed.particles
     particle = bed.provenance.get("particle") if isinstance(bed.provenance, dict) else None
     bar = None
+    content_top = top   # the camera frames the stack and every pellet drawn
     if table is not None and len(table) and isinstance(particle, dict) and "shape" in particle:
         t = table
         if cutaway:
@@ -331,6 +333,7 @@ def picture(bed: Bed, *, cutaway: bool = False, size: Any = DEFAULT_SIZE,
                 value = np.degrees(np.arccos(np.clip(np.abs(axis_z), 0.0, 1.0)))
                 lut = _lut("viridis", 0.0, 90.0)
                 title = "axis angle to vertical (deg)"
+            content_top = max(top, float(surf.mesh.vertices[:, 2].max()))
             scal = np.repeat(value, surf.faces_per_pellet)
             ren.AddActor(_actor(_polydata(surf.mesh.vertices, surf.mesh.faces, scal), lut=lut))
             bar = _scalar_bar(lut, title)
@@ -356,13 +359,27 @@ def picture(bed: Bed, *, cutaway: bool = False, size: Any = DEFAULT_SIZE,
         wall = _actor(_polydata(v, f), rgb=_WALL_RGB, opacity=0.12)
         wall.GetProperty().BackfaceCullingOn()
         ren.AddActor(wall)
-    if bar is not None:
-        ren.AddViewProp(bar)
+    band = 0.0
+    renderers = [ren]
+    if bar is not None:   # the colour bar gets its own band under the scene
+        band = BAR_BAND
+        ren.SetViewport(0.0, band, 1.0, 1.0)
+        bar_ren = vtkRenderer()
+        bar_ren.SetViewport(0.0, 0.0, 1.0, band)
+        bar_ren.SetBackground(*_BACKGROUND)
+        bar.SetPosition(0.2, 0.25)
+        bar.SetWidth(0.6)
+        bar.SetHeight(0.7)
+        bar_ren.AddViewProp(bar)
+        renderers.append(bar_ren)
     cam = ren.GetActiveCamera()
-    centre = np.array([cx, cy, 0.5 * top])
-    span = max(2.0 * r, top)
-    dist = 3.2 * span
+    centre = np.array([cx, cy, 0.5 * content_top])
     el = math.radians(_ELEVATION_DEG)
+    # distance at which the column (2R wide) and its projected height fit the scene's viewport
+    view = math.radians(22.0)
+    aspect = width / (height * (1.0 - band))
+    tall = content_top * math.cos(el) + 2.0 * r * math.sin(el)
+    dist = 1.07 * max(tall, 2.0 * r / aspect) / (2.0 * math.tan(0.5 * view)) + 0.25 * r
     pos = centre + dist * np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az),
                                     math.sin(el)])
     cam.SetFocalPoint(*centre)
@@ -373,7 +390,7 @@ def picture(bed: Bed, *, cutaway: bool = False, size: Any = DEFAULT_SIZE,
     # drawn at SUPERSAMPLE times the size (at least MIN_RENDER_PX a side) and reduced by area
     # averaging: anti-aliased edges without multisampling
     factor = max(SUPERSAMPLE, math.ceil(MIN_RENDER_PX / min(width, height)))
-    win = _render_window(width * factor, height * factor, ren)
+    win = _render_window(width * factor, height * factor, renderers)
     grab = vtkWindowToImageFilter()
     grab.SetInput(win)
     grab.SetInputBufferTypeToRGB()

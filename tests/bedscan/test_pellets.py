@@ -35,9 +35,14 @@ def packed():
     return sim, fine
 
 
-def test_voxelised_table_found(packed):
+@pytest.fixture(scope="module")
+def segmented(packed):
+    return segment(packed[1])
+
+
+def test_voxelised_table_found(packed, segmented):
     sim, fine = packed
-    seg = segment(fine)
+    seg = segmented
     m = match_particles(sim.particles, seg.particles, dp_mm=6.0, height_mm=fine.height_mm)
     assert m.n_known >= 40
     assert m.match_rate >= 0.95, m
@@ -46,9 +51,9 @@ def test_voxelised_table_found(packed):
     assert m.median_centre_error_mm <= 0.1 * 6.0
 
 
-def test_table_columns_labels_and_cut_flags(packed):
+def test_table_columns_labels_and_cut_flags(packed, segmented):
     _, fine = packed
-    seg = segment(fine)
+    seg = segmented
     t = seg.particles
     assert tuple(t.columns) == PELLET_COLUMNS
     ids = np.unique(seg.labels)
@@ -188,9 +193,9 @@ def test_match_particles_counts():
     assert m.median_axis_error_deg == pytest.approx(math.degrees(0.1))
 
 
-def test_round_trip_and_bad_input(packed, tmp_path):
+def test_round_trip_and_bad_input(packed, segmented, tmp_path):
     _, fine = packed
-    seg = segment(fine)
+    seg = segmented
     back = read_bed(write_bed(tmp_path / "seg.tif", seg))
     assert np.array_equal(back.labels, seg.labels)
     pd.testing.assert_frame_equal(back.particles, seg.particles)
@@ -201,21 +206,16 @@ def test_round_trip_and_bad_input(packed, tmp_path):
         segment(fine, shape="cube")
 
 
-def test_segment_is_reproducible(packed):
-    _, fine = packed
-    a, b = segment(fine), segment(fine)
-    assert np.array_equal(a.labels, b.labels)
-    pd.testing.assert_frame_equal(a.particles, b.particles)
-    assert INSERT in np.unique(fine.phase)
-
-
-def test_qa_folder(packed, tmp_path):
+def test_reproducible_with_qa_folder(packed, segmented, tmp_path):
     import json
 
     import cv2
 
     _, fine = packed
     seg = segment(fine, qa_dir=tmp_path / "qa")
+    assert np.array_equal(seg.labels, segmented.labels)
+    pd.testing.assert_frame_equal(seg.particles, segmented.particles)
+    assert INSERT in np.unique(fine.phase)
     table = pd.read_csv(tmp_path / "qa" / "pellets.csv")
     assert len(table) == len(seg.particles)
     assert np.allclose(table["z_mm"], seg.particles["z_mm"], atol=1e-5)
@@ -224,3 +224,21 @@ def test_qa_folder(packed, tmp_path):
     assert qa["cut_by_stack_ends"] == int(seg.particles["cut"].sum())
     img = cv2.imread(str(tmp_path / "qa" / "labels_montage.png"))
     assert img.shape == (512, 1280, 3) and len(np.unique(img.reshape(-1, 3), axis=0)) > 20
+
+
+def test_shipped_sphere_sample_pellet_by_pellet():
+    """data/samples/tiny_bed.tif (spheres placed by its own script, labelled there): every sphere
+    found once, as the same voxels."""
+    from compare import data_dir
+
+    bed = read_bed(data_dir() / "samples" / "tiny_bed.tif")
+    truth = bed.labels
+    seg = segment(bed.replace(labels=None), shape="sphere")
+    assert len(seg.particles) == truth.max()
+    for k in range(1, truth.max() + 1):
+        mine = truth == k
+        ids, counts = np.unique(seg.labels[mine], return_counts=True)
+        best = ids[np.argmax(counts)]
+        assert best > 0
+        other = seg.labels == best
+        assert (mine & other).sum() / (mine | other).sum() > 0.9
