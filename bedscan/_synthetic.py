@@ -4,10 +4,11 @@ This is not a packing model (that is :mod:`simulate`): pellet centres are
 random points relaxed as soft spheres (of the cylinder's size) until they
 hardly overlap, inside the annulus between the column wall and the tubes.
 Each pellet is then an exact cylinder (upright, lying or tilted) digitised
-onto the voxel grid; where two happen to intersect, the solid is their union. The result has the cross-sections a section photograph
-shows (discs, ellipses, rectangles, touching and separate) at a solid
-fraction near a real bed's (about 0.6), which is all the scan/render round
-trip needs, and it builds in about a second.
+onto the voxel grid; where two happen to intersect, the solid is their
+union. The result has the cross-sections a section photograph shows
+(discs, ellipses, rectangles, touching and separate) at a solid fraction
+near a real bed's (about 0.6), which is all the scan/render round trip
+needs, and it builds in about a second.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ def tube_positions_mm(axis_yx_mm: tuple[float, float], n_tubes: int, circle_mm: 
     """Centres ``(y, x)`` of ``n_tubes`` tubes spaced equally on a circle about the axis.
 
     A single tube sits at ``angle_deg`` (the first of the three TA places),
-    as DESIGN.md assumes for the OA beds.
+    as docs/design.md assumes for the OA beds.
     """
     cy, cx = axis_yx_mm
     out = []
@@ -83,7 +84,7 @@ def procedural_bed(*, column_mm: float = 80.0, height_mm: float = 50.0, slice_mm
         Pellet diameter = length (TA1: 8.6 mm).
     n_tubes, tube_mm, tube_circle_mm : optional
         Internal tubes of diameter ``tube_mm``, equally spaced on a circle of
-        radius ``tube_circle_mm`` about the axis (DESIGN.md's assumption).
+        radius ``tube_circle_mm`` about the axis (the assumption of docs/design.md).
     fill : float, optional
         Pellet volume placed per packing-space volume before overlaps are
         relaxed; the default gives a solid fraction near 0.6.

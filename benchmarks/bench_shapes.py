@@ -33,8 +33,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     from bedscan._export import quaternion_matrices
     from simulate import Cylinder, voxelise
-    from simulate._mesh_shapes import (mesh_occupancy, raschig_ring, raschig_ring_mesh, trilobe,
-                                       trilobe_mesh)
+    from simulate import mesh_occupancy, raschig_ring, raschig_ring_mesh, trilobe, trilobe_mesh
 
     rng = np.random.default_rng(0)
     q = rng.normal(size=(args.orientations, 4))

@@ -1,7 +1,7 @@
 """Features of a radial voidage profile: the first wall minimum and the tube peak.
 
 The one definition of each, used by the comparison, the sweeps' summaries
-and the validation alike (docs/design.md, "Radial features").
+and the validation alike (docs/design.md, "Metric definitions").
 """
 
 from __future__ import annotations

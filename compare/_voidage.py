@@ -1,6 +1,6 @@
 """Slice, bulk and radial voidage: the one implementation, for every bed.
 
-Definitions (DESIGN.md, following Caulkin et al., section 4 of the seed
+Definitions (docs/design.md, following Caulkin et al., section 4 of the seed
 paper): the packing space is ``phase <= 1``; voidage is void cells over
 packing-space cells. All three functions stream the phase stack a block of
 slices at a time, so a memory-mapped bed larger than memory works.
@@ -8,7 +8,6 @@ slices at a time, so a memory-mapped bed larger than memory works.
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 from typing import Any, Literal, Sequence
 

@@ -28,7 +28,6 @@ import dataclasses
 import itertools
 import json
 import logging
-import math
 import multiprocessing
 import os
 import time

@@ -14,7 +14,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "demo", help="the whole loop on the shipped samples (scan, DigiPac/DigiCGP, compare, report)",
         description="Scan the sample section photographs in data/samples, pack the matching bed with "
-                    "DigiPac and DigiCGP (4 repeats each at a reduced lattice resolution), compare and write the HTML report.")
+                    "DigiPac and DigiCGP (4 repeats each at a reduced lattice resolution), compare and "
+                    "write the HTML report.")
     p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
                    help=f"output folder (default ./{DEFAULT_OUT})")
     p.add_argument("--samples", metavar="DIR", help="sample folder (default: the project's data/samples)")

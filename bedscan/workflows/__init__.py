@@ -10,7 +10,8 @@
 ``import bedscan`` does not import this package; the command line does.
 """
 
-from .demo import DEFAULT_OUT, DEMO_REPEATS, DEMO_VOXELS_PER_DP, DemoError, DemoResult, SampleSet, find_samples, run_demo
+from .demo import (DEFAULT_OUT, DEMO_REPEATS, DEMO_VOXELS_PER_DP, DemoError, DemoResult, SampleSet,
+                   find_samples, run_demo)
 from .regress import (FORMAT, METRICS, BedCheck, Drift, RegressError, RegressResult, bed_regress_metrics,
                       default_folder, regress)
 from .validate import run_validation

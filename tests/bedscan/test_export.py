@@ -10,7 +10,7 @@ import trimesh
 from bedscan.cli import main
 from bedscan._export import (ExportError, container_surfaces, export_stl, pellet_surfaces,
                              quaternion_matrices, read_poses, voxel_surface, write_poses)
-from compare import PARTICLE_COLUMNS, SOLID, Bed, read_bed, write_bed
+from compare import PARTICLE_COLUMNS, SOLID, Bed, write_bed
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +51,7 @@ def test_pellet_meshes_watertight_and_volumes(packed_bed):
     assert surf.mesh.volume == pytest.approx(voxels, rel=0.01)
     # each pellet's centre lies inside its own voxel set's bounding box
     lab = bed.labels
-    for pid, z, y, x in bed.particles[["id", "z_mm", "y_mm", "x_mm"]].itertuples(index=False):
+    for pid, z, _y, x in bed.particles[["id", "z_mm", "y_mm", "x_mm"]].itertuples(index=False):
         kk, jj, ii = np.nonzero(lab == pid)
         h = bed.spacing_mm[0]
         assert kk.min() * h <= z <= (kk.max() + 1) * h

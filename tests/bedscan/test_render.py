@@ -19,6 +19,7 @@ def test_same_seed_same_bytes_other_seed_differs(small_bed, tmp_path):
     a = render(small_bed, tmp_path / "a", rng=5, image_px=128)
     b = render(small_bed, tmp_path / "b", rng=5, image_px=128)
     c = render(small_bed, tmp_path / "c", rng=6, image_px=128)
+    assert a.files == b.files
     for name in a.files:
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
         assert (tmp_path / "a" / name).read_bytes() != (tmp_path / "c" / name).read_bytes()

@@ -1,4 +1,4 @@
-"""Render a TA1-like bed at 512x512, scan it back, compare with the truth (issue 5 targets)."""
+"""Render a TA1-like bed at 512x512, scan it back, compare with the truth (the scan accuracy targets)."""
 
 import hashlib
 import math

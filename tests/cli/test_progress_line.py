@@ -2,8 +2,8 @@
 
 On a terminal, ``bedscan scan`` and ``render`` redraw one status line in
 place (``\\r``, no newline until a stage ends). An error in the middle of a
-stage used to be printed on that same line ("scan: wall 1/4 (0.1 s)bedscan
-scan: error: ..."); the commands now close the progress line first.
+stage must not be printed on that same line ("scan: wall 1/4 (0.1 s)bedscan
+scan: error: ..."): the commands close the progress line first.
 """
 
 from __future__ import annotations

@@ -126,7 +126,7 @@ def test_bad_input(case: Case, corpus: dict[str, dict]) -> None:
 
 
 def test_corpus_is_large_enough():
-    """The issue asks for at least 25 cases, spread over images, specs and bed files."""
+    """At least 25 cases, at least 10 each of images, specs and bed files."""
     kinds = [c.id.split("-")[0] for c in ALL_CASES]
     assert len(ALL_CASES) >= 25
     assert min(kinds.count(kind) for kind in ("bed", "spec", "img")) >= 10
