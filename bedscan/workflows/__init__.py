@@ -13,7 +13,8 @@
 """
 
 from .compare import compare_report
-from .demo import DEFAULT_OUT, DEMO_REPEATS, DEMO_VOXELS_PER_DP, DemoError, DemoResult, SampleSet, find_samples, run_demo
+from .demo import (DEFAULT_OUT, DEMO_REPEATS, DEMO_VOXELS_PER_DP, DemoError, DemoResult, SampleSet,
+                   find_samples, run_demo)
 from .regress import (FORMAT, METRICS, BedCheck, Drift, RegressError, RegressResult, bed_regress_metrics,
                       default_folder, regress)
 from .validate import run_validation

@@ -31,7 +31,7 @@ def bed_file(tmp_path):
 def test_layers(bed_file):
     path, bed = bed_file
     reader = get_reader(str(path))
-    assert reader is not None
+    assert reader is read_layers and get_reader([str(path)]) is read_layers
     layers = reader(str(path))
     assert [kind for _, _, kind in layers] == ["image", "labels", "points"]
     (img, ik, _), (lab, lk, _), (pts, pk, _) = layers
