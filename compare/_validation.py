@@ -160,6 +160,11 @@ class ValidationResult:
     parameters: dict[str, Any] = field(default_factory=dict)
     orientation_png: bytes | None = None
     resolution_png: bytes | None = None
+    measured_orientation: dict[str, Orientation] = field(default_factory=dict)
+    """Per bed name: :func:`compare.orientation` of a measured bed with a particle table (a scanned
+    bed after :func:`bedscan.segment`), shown beside the predictions."""
+    picture_png: bytes | None = None
+    """A 3-D picture of the beds (the report's image ``plot-3d``)."""
     differences: tuple[dict[str, Any], ...] = ()
     """Bed-to-bed differences (:func:`compare._differences.bed_differences`)."""
     common_shift: tuple[float, float] | None = None

@@ -53,6 +53,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sensitivity", action="store_true",
                    help="DigiCGP of TA1 and OA1 at pellet L/D 1.25 and 1.5 and with the tubes on "
                         "circles of 11 and 13 mm")
+    p.add_argument("--measured", action="append", default=[], metavar="NAME=BED.tif",
+                   help="a segmented scan of one of the beds (bedscan segment): its pellet orientation and "
+                        "count are shown beside the predictions (repeatable)")
+    p.add_argument("--no-picture", action="store_true", help="no 3-D picture of the beds")
     p.set_defaults(run=run)
 
 
@@ -84,6 +88,14 @@ def run(args: argparse.Namespace) -> int:
                 if names[n].tubes:
                     sensitivity += [(n, "tubes.radial_mm", c) for c in (11.0, 13.0)]
 
+    from compare import BedError, read_bed
+
+    measured = {}
+    for item in args.measured:
+        name, sep, path = item.partition("=")
+        if not sep or not name.strip() or not path.strip():
+            raise BedError(f"--measured {item!r}: expected NAME=BED.tif")
+        measured[name.strip()] = read_bed(path.strip())
     Path(args.out).mkdir(parents=True, exist_ok=True)  # fail before the packing, not after it
 
     def progress(line: str) -> None:
@@ -92,7 +104,8 @@ def run(args: argparse.Namespace) -> int:
     result = run_validation(beds, plain=plain, repeats=args.repeats, jobs=args.jobs, seed=args.seed,
                             voxels_per_dp=args.voxels_per_dp, resolution_bed=res_bed,
                             resolutions=resolutions, resolution_repeats=args.resolution_repeats,
-                            n_rings=args.rings, radial_slices=args.radial_slices, progress=progress,
+                            n_rings=args.rings, radial_slices=args.radial_slices, measured=measured,
+                            picture=not args.no_picture, progress=progress,
                             window_mm=args.window_mm if args.window_mm > 0 else None,
                             plain_ratios=ratios, sensitivity=sensitivity, leave_one_out=loo)
     files = write_validation(result, args.out)
