@@ -17,8 +17,8 @@ from dataclasses import dataclass
 from typing import Any, Callable, Literal, Mapping, Sequence
 
 from bedscan import PictureError, pictures_side_by_side
-from compare import (PAPER_WINDOW_MM, Bed, BedRepeats, BedscanError, Reference, ValidationError, ValidationResult, bulk_voidage,
-                     load_reference, orientation, validation_from_beds)
+from compare import (PAPER_WINDOW_MM, Bed, BedRepeats, BedscanError, Reference, ValidationError,
+                     ValidationResult, bulk_voidage, load_reference, orientation, validation_from_beds)
 from simulate import ALGORITHMS, BedSpec, executor, pack_repeat, spec_to_dict, spec_with
 
 __all__ = ["run_validation"]
