@@ -62,12 +62,16 @@ TUBE_PEAK_ABOVE_BULK = 0.1
 PLAIN_TOLERANCE = 0.02
 
 CALIBRATION = (
-    "Calibrated on TA1 only: the settling defaults settle.k_per_voxels_per_dp = 2, "
-    "settle.active_depth_dp = 1 and settle.watch = 'batch' were chosen on bed TA1, DigiCGP "
-    "against its measured bulk voidage 0.409 (tried: K = 6, 3, 2 voxels-per-dp units, active "
-    "depth 2 and 1 dp, watch all / batch; data/beds/TA1.toml, simulate SettleSpec). Every other "
-    "parameter (rebounding probability 0.3, rotation caps, pouring, no tapping) is the package "
-    "default, the same for every bed; no per-bed tuning. TA2, OA1 and OA2 are predictions.")
+    "Protocol and friction fitted on all four Table 1 beds: the specs pack with the experiment's "
+    "protocol (pour.protocol = 'handful-tapped': each handful settled, then 4 taps of 0.45 dp "
+    "decaying over 0.5 dp of depth; the amplitude set, not fitted, as TA1 showed no trend with it) "
+    "and friction.mu = 0, fitted by bedscan calibrate on TA1, TA2, OA1 and OA2 together (DigiCGP "
+    "bulk voidage over the paper's 50 mm window; design mu = 0, 0.15, 0.3, one repeat per point, "
+    "common seeds; the fit lies on the lower bound, mu = 0 +- 0.001; docs/calibration/). The "
+    "settling defaults (settle.k_per_voxels_per_dp = 2, active_depth_dp = 1, watch = 'batch') were "
+    "chosen earlier on TA1 alone with the poured protocol. Every other parameter (rebounding "
+    "probability 0.3, rotation caps, pouring) is the package default, the same for every bed; no "
+    "per-bed tuning.")
 """Which parameters were calibrated, on which bed (stated in the report)."""
 
 

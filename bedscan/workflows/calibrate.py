@@ -416,6 +416,8 @@ def fit(evaluations: pd.DataFrame, targets: Sequence[Target], params: Sequence[P
     starts = _scaled(params, np.array([[pt[p.name] for p in params]
                                        for pt in design_points(params, min(levels, 3))]))
     best = _optimise(surfs, used, params, starts, radial_weight)
+    # a value within 1e-6 of a bound of its (scaled) range is the bound itself
+    best.x = np.where(np.abs(np.abs(best.x) - 1.0) < 1e-6, np.sign(best.x), best.x)
     # uncertainty: surface coefficients redrawn from their covariance, fit repeated
     gen = np.random.default_rng(seed)
     draws = []
@@ -511,7 +513,7 @@ def calibrate(targets: Sequence[Target], params: Sequence[Parameter], *, levels:
                               window_mm=window_mm, jobs=jobs, scheduler=scheduler, cache=cache,
                               on_result=on_result)
                 row["simulated"] = float(ev["bulk"].mean())
-                row["simulated_sd"] = float(ev["bulk"].std(ddof=1)) if len(ev) > 1 else 0.0
+                row["simulated_sd"] = float(ev["bulk"].std(ddof=1)) if len(ev) > 1 else None
                 row["simulated_n"] = int(len(ev))
                 row["simulated_percent_error"] = 100.0 * (row["simulated"] - t.measured_bulk) \
                     / t.measured_bulk

@@ -110,12 +110,13 @@ def test_files_html_and_summary(result, files):
     assert "id='plot-3d'" in text or 'id="plot-3d"' in text
     assert "plot-axis-angle" in text and "measured (segmented)" in text
     assert text.count(">PASS<") + text.count(">FAIL<") == len(result.targets)
-    assert "Calibrated on TA1 only" in text
+    assert "fitted by bedscan calibrate on TA1, TA2, OA1 and OA2 together" in text
     assert ("NOT converged" in text) != ("has converged" in text)
     doc = json.loads(files["summary"].read_text())
     assert doc["beds"]["TA1"]["groups"]["digicgp"]["n"] == 2
     assert doc["beds"]["TA1"]["percent_error"]["digicgp"] == pytest.approx(result.beds[0].percent_error("digicgp"))
-    assert len(doc["targets"]) == 5 and doc["resolution"]["points"][0]["voxels_per_dp"] == 8.0
+    # TA1's five targets and one per plain tube (within 0.02 of the nearer correlation)
+    assert len(doc["targets"]) == 5 + len(result.plain) and doc["resolution"]["points"][0]["voxels_per_dp"] == 8.0
     seeds = [x["seed"] for x in doc["beds"]["TA1"]["groups"]["digipac"]["inputs"]]
     assert seeds == repeat_seeds(3, 2)
 
