@@ -534,11 +534,10 @@ def segment(bed: Bed, *, shape: Literal["cylinder", "sphere"] | None = None,
     labels = np.zeros(solid.shape, np.int32)
     labels[box] = part
     del part
-    t_seg = time.perf_counter() - t0
     if progress is not None:
         progress("regions", 4, 4)
     table = _particle_table(labels, spacing, pellet, progress)
-    wall = time.perf_counter() - t0
+    wall = time.perf_counter() - t0   # logged only: the bed's bytes depend on its inputs alone
     prov = dict(bed.provenance)
     prov.setdefault("particle", {"shape": pellet.kind, "diameter_mm": pellet.diameter_mm,
                                  "length_mm": pellet.length_mm})
@@ -551,7 +550,7 @@ def segment(bed: Bed, *, shape: Literal["cylinder", "sphere"] | None = None,
                        "merge_max": MERGE_MAX, "split_above": SPLIT_ABOVE,
                        "drop_below": DROP_BELOW, "kmeans_seed": 0},
         "markers": n_markers, "pellets": int(len(table)), "cut": int(table["cut"].sum()),
-        **stats, "segment_s": round(t_seg, 3), "total_s": round(wall, 3),
+        **stats,
     }
     log.info("segmented %d pellets (%d cut by the stack ends) in %.1f s", len(table),
              int(table["cut"].sum()), wall)

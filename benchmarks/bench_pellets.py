@@ -110,8 +110,15 @@ def in_frame(table: pd.DataFrame, truth, bed) -> pd.DataFrame:
     return out
 
 
-def report(name: str, known: pd.DataFrame, seg, dp: float) -> dict:
+def timed_segment(bed):
+    t0 = time.perf_counter()
+    seg = segment(bed)
+    return seg, time.perf_counter() - t0
+
+
+def report(name: str, known: pd.DataFrame, segmented: tuple, dp: float) -> dict:
     """Match and orientation of a segmented bed against the known table (in the same frame)."""
+    seg, wall_s = segmented
     m = match_particles(known, seg.particles, dp_mm=dp, height_mm=seg.height_mm)
     z = bulk_voidage(seg).z_range_mm
     o_known = orientation([seg.replace(particles=known, labels=None)], [z])
@@ -122,7 +129,7 @@ def report(name: str, known: pd.DataFrame, seg, dp: float) -> dict:
           f"{m.median_axis_error_deg:.2f} deg, median centre error {m.median_centre_error_mm:.3f} mm; "
           f"parallel to the wall (near wall) {o_known.fraction_parallel_to_wall:.3f} known vs "
           f"{o_seg.fraction_parallel_to_wall:.3f} segmented ({d_wall:+.3f}); segment "
-          f"{seg.provenance['segmentation']['total_s']:.1f} s", flush=True)
+          f"{wall_s:.1f} s", flush=True)
     return {"match": m.to_dict(), "parallel_known": o_known.fraction_parallel_to_wall,
             "parallel_segmented": o_seg.fraction_parallel_to_wall}
 
@@ -131,7 +138,7 @@ def case(name: str, table: pd.DataFrame, info: dict, tmp: Path, sections: Path |
     dp = float(info["diameter_mm"])
     truth, known = voxelised(table, info)
     print(f"{name}: {len(table)} pellets of {dp:g} mm", flush=True)
-    report("voxelised", known, segment(truth), dp)
+    report("voxelised", known, timed_segment(truth), dp)
     if sections is None:
         sections = tmp / f"{name}_sections"
         render(truth, sections, rng=2)
@@ -141,7 +148,7 @@ def case(name: str, table: pd.DataFrame, info: dict, tmp: Path, sections: Path |
         print(f"  render -> scan -> segment: the scan failed: {exc}", flush=True)
         return
     write_bed(tmp / f"{name}_scan.tif", measured)
-    report("render -> scan -> segment", in_frame(known, truth, measured), segment(measured), dp)
+    report("render -> scan -> segment", in_frame(known, truth, measured), timed_segment(measured), dp)
 
 
 _TIMED = """

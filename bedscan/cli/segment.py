@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import time
 
 from compare import BedError, read_bed, write_bed
 
@@ -35,15 +36,16 @@ def run(args: argparse.Namespace) -> int:
 
     out = require_parent_folder(args.out, BedError)
     bed = read_bed(args.bed)
+    t0 = time.perf_counter()
     with stage_progress("segment", args.quiet) as progress:
         seg = segment(bed, shape=args.shape, diameter_mm=args.diameter_mm, length_mm=args.length_mm,
                       progress=progress)
+    wall_s = time.perf_counter() - t0
     write_bed(out, seg)
     if args.qa:
         write_segment_qa(args.qa, seg)
     t = seg.particles
-    info = seg.provenance["segmentation"]
     print(f"{out}: {len(t)} pellets ({int(t['cut'].sum())} cut by the first or last section), "
-          f"median fit IoU {t['fit_iou'].median():.3f}, {info['total_s']:.1f} s"
+          f"median fit IoU {t['fit_iou'].median():.3f}, {wall_s:.1f} s"
           + (f"; QA in {args.qa}" if args.qa else ""))
     return 0

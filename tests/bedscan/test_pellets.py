@@ -213,8 +213,8 @@ def test_reproducible_with_qa_folder(packed, segmented, tmp_path):
 
     _, fine = packed
     seg = segment(fine, qa_dir=tmp_path / "qa")
-    assert np.array_equal(seg.labels, segmented.labels)
-    pd.testing.assert_frame_equal(seg.particles, segmented.particles)
+    a, b = write_bed(tmp_path / "a.tif", seg), write_bed(tmp_path / "b.tif", segmented)
+    assert a.read_bytes() == b.read_bytes()                      # same bed, same bytes
     assert INSERT in np.unique(fine.phase)
     table = pd.read_csv(tmp_path / "qa" / "pellets.csv")
     assert len(table) == len(seg.particles)
