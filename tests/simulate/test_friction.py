@@ -202,7 +202,10 @@ SMALL = {"column": {"diameter_mm": 24.0, "fill_height_mm": 10.0},
 ])
 def test_mu_zero_poured_gives_the_frictionless_engine_bed(algorithm, agitation, digest):
     # digests of phase, labels and particle table made by the engine before
-    # friction and tapping existed (same spec, seed 3)
+    # friction and tapping existed (same spec, seed 3; commit e49746b). A change
+    # of the frictionless engine itself (its random streams, its sweep order)
+    # changes them: take the new digests from that engine with friction absent,
+    # never from this branch's output
     spec = spec_from_dict({**SMALL, "tap": {"sweeps": agitation, "taps": 6},
                            "friction": {"mu": 0.0}, "pour": {"protocol": "poured"}})
     assert _hash(pack(spec, algorithm=algorithm, rng=3)) == digest
