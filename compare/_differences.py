@@ -51,7 +51,8 @@ def bed_differences(ours: Mapping[str, tuple[float, float, int]],
     list of dict
         One row per pair of :data:`PAIRS` whose beds are both present:
         ``pair``, ``what``, ``measured``, ``paper_digicgp``, ``ours``,
-        ``ours_se`` (standard error of our difference), ``shift_ok``
+        ``ours_se`` (standard error of our difference; NaN unless both
+        beds have two or more repeats), ``shift_ok``
         (whether a common shift could still bring both beds within
         ``percent``: ``|ours - measured| <= percent/100 * (m_a + m_b)``),
         ``target`` and ``passed`` where the pair has a target.
@@ -63,8 +64,8 @@ def bed_differences(ours: Mapping[str, tuple[float, float, int]],
         ma, mb = float(table1[a]["measured"]), float(table1[b]["measured"])
         pa, pb = float(table1[a]["digicgp"]), float(table1[b]["digicgp"])
         (oa, sa, na), (ob, sb, nb) = ours[a], ours[b]
-        se = math.sqrt((sa ** 2 / na if na > 1 and math.isfinite(sa) else 0.0)
-                       + (sb ** 2 / nb if nb > 1 and math.isfinite(sb) else 0.0))
+        se = (math.sqrt(sa ** 2 / na + sb ** 2 / nb)
+              if na > 1 and nb > 1 and math.isfinite(sa) and math.isfinite(sb) else math.nan)
         d_ours, d_meas = oa - ob, ma - mb
         row = {"pair": f"{a} - {b}", "what": what, "measured": d_meas, "paper_digicgp": pa - pb,
                "ours": d_ours, "ours_se": se,

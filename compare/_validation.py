@@ -184,7 +184,9 @@ class ValidationResult:
         for d in self.differences:
             if "target" in d:
                 out.append(Target(d["pair"], f"DigiCGP difference {d['target']}", d["passed"],
-                                  f"ours {d['ours']:+.4f} +- {d['ours_se']:.4f}, measured "
+                                  f"ours {d['ours']:+.4f}"
+                                  + (f" +- {d['ours_se']:.4f}" if math.isfinite(d["ours_se"]) else
+                                     " (one repeat each)") + ", measured "
                                   f"{d['measured']:+.4f}, paper's DigiCGP {d['paper_digicgp']:+.4f}"))
         for pv in self.plain:
             if "digicgp" not in pv.comparison.sources:

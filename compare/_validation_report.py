@@ -304,7 +304,8 @@ def _differences_html(result: ValidationResult) -> list[str]:
     parts: list[str] = []
     if result.differences:
         rows = [[d["pair"], h.escape(d["what"]), f"{d['measured']:+.3f}", f"{d['paper_digicgp']:+.3f}",
-                 f"{d['ours']:+.4f} &plusmn; {d['ours_se']:.4f}", "yes" if d["shift_ok"] else "no"]
+                 (f"{d['ours']:+.4f} &plusmn; {d['ours_se']:.4f}" if math.isfinite(d["ours_se"])
+                  else f"{d['ours']:+.4f} (one repeat: no sd)"), "yes" if d["shift_ok"] else "no"]
                 for d in result.differences]
         parts += ["<h2>Bed-to-bed differences</h2>",
                   table(["Pair", "what differs", "measured", "paper DigiCGP", "ours DigiCGP",
@@ -339,7 +340,8 @@ def _differences_html(result: ValidationResult) -> list[str]:
         rows = []
         for r in result.leave_one_out:
             cells = [r["left_out"], f"{r['measured']:.3f}"]
-            cells += [f"{r[q]:.4g} &plusmn; {r[q + '_sd']:.2g}" for q in params]
+            cells += [f"{r[q]:.4g} &plusmn; "
+                      + (f"{r[q + '_sd']:.2g}" if abs(r[q + "_sd"]) > 1e-12 else "0") for q in params]
             cells += [f"{r['predicted']:.4f} &plusmn; {r['predicted_sd']:.4f}",
                       f"{r['percent_error']:+.2f}"]
             sim = r.get("simulated")

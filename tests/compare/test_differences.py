@@ -23,6 +23,9 @@ def test_differences_of_the_paper_and_ours():
     assert rows["OA1 - OA2"]["shift_ok"]                        # 0.017 <= 0.03 * 0.718 = 0.0215
     assert not rows["TA1 - TA2"]["shift_ok"]                    # |0.033 - 0.061| > 0.0227
     assert "passed" not in rows["TA1 - TA2"]
+    # one repeat: no standard error (not zero)
+    one = bed_differences({"TA1": (0.409, float("nan"), 1), "OA1": (0.397, float("nan"), 1)}, TABLE1)
+    assert one[0]["ours_se"] != one[0]["ours_se"]
     # a pair with a missing bed is left out
     assert [r["pair"] for r in bed_differences({"TA1": ours["TA1"], "OA1": ours["OA1"]}, TABLE1)] \
         == ["TA1 - OA1"]
