@@ -3,13 +3,13 @@
 The interface
 -------------
 The engine never looks at a shape's geometry. It asks one function,
-:func:`simulate._kernels.digitise_rows`, for the voxel set of a shape at
+:func:`simulate._digitise.digitise_rows`, for the voxel set of a shape at
 an exact orientation (unit quaternion ``(w, x, y, z)``, body -> bed, acting
 on ``(x, y, z)`` vectors; the body's symmetry axis is body ``z``), and
 works on that voxel set only: the set is stored as one 64-bit mask per
 ``(z, y)`` row of a local cubic box of ``S`` voxels (``S <= 62``), with the
 shape's exact centre a quarter voxel off the central voxel's centre
-(:data:`simulate._kernels.CENTRE_OFFSET`). A voxel belongs to the shape when
+(:data:`simulate._digitise.CENTRE_OFFSET`). A voxel belongs to the shape when
 its centre, rotated into the body frame, lies inside the shape. Because a
 rotation re-digitises from the exact quaternion, a particle's volume does
 not drift however often it turns.
@@ -44,7 +44,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from . import _kernels as K
+from . import _digitise as K
 
 __all__ = ["Shape", "Sphere", "Cylinder", "TemplateShape", "voxelise", "box_size"]
 
@@ -53,7 +53,7 @@ _DUMMY_TEMPLATE = np.zeros((1, 1, 1), np.uint8)
 VOLUME_TOLERANCE = 0.01
 """A cylinder whose digitised voxel count differs from its exact volume by
 more than this fraction is re-digitised with its lengths scaled to match
-(see :func:`simulate._kernels.digitise_rows`); likewise a sphere (whose
+(see :func:`simulate._digitise.digitise_rows`); likewise a sphere (whose
 count does not depend on its orientation)."""
 
 
