@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._grid import U1, XPAD, _grid_get, _popcount
+from ._grid import U1, XPAD, _grid_get, _popcount, _word_split
 from ._jit import JIT_FLAGS
 
 CENTRE_OFFSET = 0.25
@@ -183,6 +183,131 @@ def _cylinder_chord(u0, u1, u2, ex0, ex1, qa, inv_qa, inv_ex2, slab, rad, half, 
 @njit(**JIT_FLAGS)
 def _digitise_pass(kind, sparams, template, r, rad, half, h, cz, cy, cx, out, box, rb,
                    test, grid, old, az, ay, ax):
+    """One digitisation at lengths ``rad``, ``half`` (see :func:`_digitise`):
+    spheres and cylinders in general position by :func:`_convex_pass`,
+    templates and cylinders with the axis exactly normal to a lattice plane or
+    parallel to the rows by :func:`_scalar_pass` (the same voxels)."""
+    if kind != TEMPLATE:
+        ex0, ex1, ex2 = r[0, 0], r[0, 1], r[0, 2]
+        if kind == SPHERE or (ex0 * ex0 + ex1 * ex1 >= 1e-14 and abs(ex2) >= 1e-14):
+            return _convex_pass(kind == SPHERE, r, rad, half, h, cz, cy, cx, out, box, rb,
+                                test, grid, old, az, ay, ax)
+    return _scalar_pass(kind, sparams, template, r, rad, half, h, cz, cy, cx, out, box, rb,
+                        test, grid, old, az, ay, ax)
+
+
+@njit(**JIT_FLAGS)
+def _convex_pass(sphere, r, rad, half, h, cz, cy, cx, out, box, rb, test, grid, old,
+                 az, ay, ax):
+    """:func:`_scalar_pass` for a sphere or a cylinder in general position,
+    written so that the row loop of each plane is branch-free (the compiler
+    turns it into vector code): the same floating-point operations per row,
+    so the same voxels; each plane is then checked (fit in the box with one
+    voxel to spare, collisions with ``test``) before the next is made."""
+    S = out.shape[0]
+    rb2 = rb * rb
+    ex0, ex1, ex2 = r[0, 0], r[0, 1], r[0, 2]
+    r10, r11, r12 = r[1, 0], r[1, 1], r[1, 2]
+    r20, r21, r22 = r[2, 0], r[2, 1], r[2, 2]
+    big = 1e30
+    qa = ex0 * ex0 + ex1 * ex1
+    inv_ex2 = 1.0 / ex2 if ex2 != 0.0 else 0.0
+    inv_qa = 1.0 / qa if qa > 0.0 else 0.0
+    inv_h = 1.0 / h
+    rad2 = rad * rad
+    hi_fit = np.int32(S - 2)
+    n = 0
+    amin, amax, bmin, bmax = S, -1, S, -1
+    NZ, NY = grid.shape[0], grid.shape[1]
+    w, sh, sh2, two = _word_split(ax + XPAD)
+    SP = (S + 15) & ~15          # whole vector blocks: no scalar remainder loop
+    mrow = np.empty(SP, np.uint64)
+    for a in range(S):
+        zb = (a + 0.5 - cz) * h
+        if zb * zb > rb2:
+            for b in range(S):
+                out[a, b] = 0
+            continue
+        w0 = r20 * zb
+        w1 = r21 * zb
+        w2 = r22 * zb
+        count = 0
+        bad = False
+        for b in range(SP):
+            yb = (b + 0.5 - cy) * h
+            u0 = r10 * yb + w0
+            u1 = r11 * yb + w1
+            u2 = r12 * yb + w2
+            if sphere:
+                qb = 2.0 * (u0 * ex0 + u1 * ex1 + u2 * ex2)
+                qc = u0 * u0 + u1 * u1 + u2 * u2 - rad2
+                disc = qb * qb - 4.0 * qc
+                sq = math.sqrt(max(disc, 0.0))
+                lo = max(-big, (-qb - sq) / 2.0)
+                hi = min(big, (-qb + sq) / 2.0)
+            else:
+                t1 = (-half - u2) * inv_ex2
+                t2 = (half - u2) * inv_ex2
+                qc = u0 * u0 + u1 * u1 - rad2
+                qb = u0 * ex0 + u1 * ex1
+                disc = qb * qb - qa * qc
+                sq = math.sqrt(max(disc, 0.0))
+                lo = max(min(t1, t2), (-qb - sq) * inv_qa)
+                hi = min(max(t1, t2), (-qb + sq) * inv_qa)
+            fl = min(max(math.ceil(lo * inv_h - 0.5 + cx), -1000.0), 1000.0)
+            fh = min(max(math.floor(hi * inv_h - 0.5 + cx), -1000.0), 1000.0)
+            clo = np.int32(fl)
+            chi = np.int32(fh)
+            hit = (b < S) & (yb * yb + zb * zb <= rb2) & (disc >= 0.0) & (lo <= hi) & (clo <= chi)
+            width = chi - clo + np.int32(1) if hit else np.int32(0)
+            bad = bad | (hit & ((clo < np.int32(1)) | (chi > hi_fit)))
+            ws = np.uint64(min(max(width, np.int32(0)), np.int32(63)))
+            cs = np.uint64(min(max(clo, np.int32(0)), np.int32(63)))
+            mrow[b] = ((U1 << ws) - U1) << cs
+            count += width
+        for b in range(S):
+            out[a, b] = mrow[b]
+        if bad:
+            return -1
+        if count == 0:
+            continue
+        if a < 1 or a > S - 2:
+            return -1
+        b0 = 0
+        while out[a, b0] == 0:
+            b0 += 1
+        b1 = S - 1
+        while out[a, b1] == 0:
+            b1 -= 1
+        if b0 < 1 or b1 > S - 2:
+            return -1
+        if test:
+            z = az + a
+            if z < 0 or z >= NZ:
+                return -2
+            for b in range(b0, b1 + 1):
+                lead = out[a, b] & ~old[a, b]
+                if lead != 0:
+                    y = ay + b
+                    if y < 0 or y >= NY:
+                        return -2
+                    v = grid[z, y, w] >> sh
+                    if two:
+                        v |= grid[z, y, w + 1] << sh2
+                    if v & lead:
+                        return -2
+        n += count
+        amin = min(amin, a)
+        amax = a
+        bmin = min(bmin, b0)
+        bmax = max(bmax, b1)
+    box[0], box[1], box[2], box[3] = amin, amax, bmin, bmax
+    return n
+
+
+@njit(**JIT_FLAGS)
+def _scalar_pass(kind, sparams, template, r, rad, half, h, cz, cy, cx, out, box, rb,
+                 test, grid, old, az, ay, ax):
     S = out.shape[0]
     rb2 = rb * rb
     ex0, ex1, ex2 = r[0, 0], r[0, 1], r[0, 2]   # R^T e_x
