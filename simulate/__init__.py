@@ -9,7 +9,8 @@ from ._ensemble import (EnsembleError, EnsembleResult, RepeatResult, repeat_seed
 from ._mesh_shapes import (SHAPE_FACTORIES, MeshShape, ShapeFileError, mesh_occupancy, mesh_shape,
                            raschig_ring, raschig_ring_mesh, template_shape, trilobe,
                            trilobe_area_mm2, trilobe_mesh)
-from ._pack import SETTLING_CRITERION, CheckpointError, Progress, pack
+from ._pack import (SETTLING_CRITERION, CheckpointError, Progress, available_cores,
+                    default_threads, pack)
 from ._shapes import Cylinder, Shape, Sphere, TemplateShape, voxelise
 from ._spec import (
     ALGORITHMS, BedSpec, ColumnSpec, DigiCGPSpec, LatticeSpec, MotionSpec, ParticleSpec,
@@ -18,7 +19,8 @@ from ._spec import (
 )
 
 __all__ = [
-    "pack", "Progress", "CheckpointError", "SETTLING_CRITERION",
+    "pack", "Progress", "CheckpointError", "SETTLING_CRITERION", "default_threads",
+    "available_cores",
     "load_spec", "spec_from_dict", "spec_to_dict", "spec_with", "SpecError", "SpecWarning",
     "BedSpec", "ColumnSpec", "TubeSpec", "ParticleSpec", "LatticeSpec", "PourSpec",
     "SettleSpec", "MotionSpec", "DigiCGPSpec", "TapSpec", "RunSpec", "ALGORITHMS",

@@ -18,8 +18,12 @@ Data layout (all arrays C-contiguous, fixed dtypes):
 * Vectors of the physics (forces, torques, quaternions) are in ``(x, y, z)``
   order; lattice moves are ``(dz, dy, dx)``.
 
-Random numbers come from a xoshiro256** generator whose four ``uint64``
-state words are an argument, so that a checkpoint holds the exact state.
+Random numbers come from xoshiro256** generators whose four ``uint64``
+state words are arguments, so that a checkpoint holds the exact state: one
+stream for pouring, and one per pellet for its steps (so that a sweep can
+step pellets on several threads with a result independent of the thread
+count, see :func:`run_sweeps`). The digitiser is :mod:`simulate._digitise`,
+the bit-grid helpers :mod:`simulate._grid`.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
@@ -35,7 +39,7 @@ from ._digitise import (CENTRE_OFFSET, CYLINDER, SPHERE, TEMPLATE, _digitise,  #
                         digitise_rows, quat_matrix, rows_to_offsets)
 from ._grid import (U1, XPAD, _DEBRUIJN, _DEBRUIJN_INDEX, _grid_get,  # noqa: F401
                     _shift, _word_split, body_free, body_xor)
-from ._jit import JIT_FLAGS
+from ._jit import JIT_FLAGS, PARALLEL_FLAGS
 
 # stats counters
 ST_ATTEMPTS, ST_TRANS_TESTED, ST_TRANS_ACCEPTED, ST_UP_ACCEPTED = 0, 1, 2, 3
@@ -93,6 +97,18 @@ def next_u64(s):
     s[2] ^= t
     s[3] = _rotl(s[3], 45)
     return result
+
+
+@njit(**JIT_FLAGS)
+def seed_stream(x, out):
+    """Seed the 4-word xoshiro256** state ``out`` from the integer ``x`` with
+    splitmix64 (the seeding its authors recommend)."""
+    for k in range(4):
+        x += np.uint64(0x9E3779B97F4A7C15)
+        z = x
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        out[k] = z ^ (z >> np.uint64(31))
 
 
 @njit(**JIT_FLAGS)
@@ -356,8 +372,8 @@ def _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, rebound, p
 
 @njit(**JIT_FLAGS)
 def run_sweeps(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, active,
-               n_active, check_from, rng, stats, params, dirs, kind, sparams, template,
-               max_sweeps, mode):
+               n_active, check_from, prng, stats, params, dirs, kind, sparams, template,
+               max_sweeps, mode, cell, ncz, ncy, serial):
     """Run up to ``max_sweeps`` sweeps (one step per active particle each).
 
     ``mode`` 0: settling, with the rebounding probability; stops early once
@@ -367,32 +383,83 @@ def run_sweeps(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque
     probability, exactly ``max_sweeps`` sweeps. ``mode`` 2: coming to rest,
     no upward moves, stops once every active particle has gone ``K_rest``
     attempts without a new lowest height. Returns ``(sweeps_done, settled)``.
+
+    A sweep moves pellets that are far enough apart at the same time, on as
+    many threads as ``numba.set_num_threads`` allows, with a result that does
+    not depend on the thread count (synchronous sublattice scheme): the
+    lattice is cut into cells of ``cell`` voxels (at least the box size
+    ``S`` plus one) in ``z`` and ``y``, ``ncz`` by ``ncy`` of them; each
+    active pellet belongs to the cell of its anchor at the start of the
+    sweep; the sweep runs four colour phases, ``(cz % 2, cy % 2)``, and in a
+    phase every cell of that colour steps its pellets, in their order in
+    ``active``, while the others wait. A pellet moves at most one voxel in
+    its step and touches only grid rows within one voxel of its box, so two
+    cells of one colour (two cells apart) never touch the same grid row (nor
+    word); every pellet draws from its own random stream (``prng[p]``), and
+    the counters are summed per cell. So each pellet's step sees the same
+    grid and the same random numbers whichever thread runs it and whatever
+    ran beside it. With ``serial`` the cells of a phase run one after the
+    other on the calling thread (the same steps; no threads started).
     """
     S = rows.shape[1]
-    scratch = np.zeros((S, S), np.uint64)
-    sbox = np.zeros(4, np.int64)
-    qnew = np.zeros(4)
-    fv = np.zeros(7)
-    return _sweep_loop(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, active,
-                       n_active, check_from, rng, stats, params, dirs, kind, sparams, template,
-                       max_sweeps, mode, scratch, sbox, qnew, fv)
+    n_cells = ncz * ncy
+    scratch = np.zeros((n_cells, S, S), np.uint64)
+    sbox = np.zeros((n_cells, 4), np.int64)
+    qnew = np.zeros((n_cells, 4))
+    fv = np.zeros((n_cells, 7))
+    cstats = np.zeros((n_cells, stats.shape[0]), np.int64)
+    cell_of = np.zeros(max(n_active, 1), np.int64)
+    order = np.zeros(max(n_active, 1), np.int64)
+    start = np.zeros(n_cells + 1, np.int64)
+    fill = np.zeros(n_cells, np.int64)
+    colour_cells = np.zeros((4, n_cells), np.int64)
+    n_colour = np.zeros(4, np.int64)
+    out = _sweep_phases(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque,
+                        active, n_active, check_from, prng, stats, params, dirs, kind, sparams,
+                        template, max_sweeps, mode, cell, ncy, n_cells, scratch, sbox, qnew,
+                        fv, cstats, cell_of, order, start, fill, colour_cells, n_colour, serial)
+    for c in range(n_cells):
+        for k in range(stats.shape[0]):
+            stats[k] += cstats[c, k]
+    return out
 
 
 @njit(**JIT_FLAGS)
-def _sweep_loop(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, active,
-                n_active, check_from, rng, stats, params, dirs, kind, sparams, template,
-                max_sweeps, mode, scratch, sbox, qnew, fv):
-    """The loop of :func:`run_sweeps`, on borrowed arrays (see :func:`_borrow`):
-    every array here is held by the caller for the whole call."""
-    grid, rows, rbox, anchor, quat = (_borrow(grid), _borrow(rows), _borrow(rbox),
-                                      _borrow(anchor), _borrow(quat))
-    zmin, count, guide, force, torque = (_borrow(zmin), _borrow(count), _borrow(guide),
-                                         _borrow(force), _borrow(torque))
-    active, rng, stats, params, dirs = (_borrow(active), _borrow(rng), _borrow(stats),
-                                        _borrow(params), _borrow(dirs))
-    sparams, template, scratch, sbox = (_borrow(sparams), _borrow(template), _borrow(scratch),
-                                        _borrow(sbox))
-    qnew, fv = _borrow(qnew), _borrow(fv)
+def _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, start, fill,
+               colour_cells, n_colour):
+    """Sort the active pellets by cell (stable: ``active`` order within a
+    cell) and list the occupied cells of each colour."""
+    for c in range(n_cells + 1):
+        start[c] = 0
+    for j in range(n_active):
+        p = active[j]
+        c = ((anchor[p, 0] + S) // cell) * ncy + (anchor[p, 1] + S) // cell
+        cell_of[j] = c
+        start[c + 1] += 1
+    for c in range(n_cells):
+        start[c + 1] += start[c]
+        fill[c] = start[c]
+    for j in range(n_active):
+        c = cell_of[j]
+        order[fill[c]] = active[j]
+        fill[c] += 1
+    for k in range(4):
+        n_colour[k] = 0
+    for c in range(n_cells):
+        if start[c + 1] > start[c]:
+            k = ((c // ncy) % 2) * 2 + (c % ncy) % 2
+            colour_cells[k, n_colour[k]] = c
+            n_colour[k] += 1
+
+
+@njit(**PARALLEL_FLAGS)
+def _sweep_phases(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, active,
+                  n_active, check_from, prng, stats, params, dirs, kind, sparams, template,
+                  max_sweeps, mode, cell, ncy, n_cells, scratch, sbox, qnew, fv, cstats,
+                  cell_of, order, start, fill, colour_cells, n_colour, serial):
+    """The sweeps of :func:`run_sweeps`: four colour phases each, the cells of
+    a phase run in parallel (``prange``)."""
+    S = rows.shape[1]
     K = int(params[P_K]) if mode == 0 else int(params[P_K_REST])
     if mode == 0:
         rebound = params[P_REBOUND]
@@ -402,16 +469,20 @@ def _sweep_loop(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torqu
         rebound = 0.0
     done = 0
     while done < max_sweeps:
-        for j in range(n_active):
-            p = active[j]
-            moves = _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, rebound,
-                             params, dirs, kind, sparams, template, scratch, sbox, qnew, fv,
-                             rng, stats)
-            if anchor[p, 0] < zmin[p]:
-                zmin[p] = anchor[p, 0]
-                count[p] = 0
-            else:
-                count[p] += moves
+        _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, start, fill,
+                   colour_cells, n_colour)
+        for k in range(4):
+            if serial or n_colour[k] < 2:
+                # the same steps in the same order, without starting threads
+                for i in range(n_colour[k]):
+                    _cell_steps(colour_cells[k, i], start, order, grid, rows, rbox, anchor,
+                                quat, zmin, count, guide, force, torque, prng, cstats, params,
+                                dirs, kind, sparams, template, scratch, sbox, qnew, fv, rebound)
+                continue
+            for i in prange(n_colour[k]):
+                _cell_steps(colour_cells[k, i], start, order, grid, rows, rbox, anchor, quat,
+                            zmin, count, guide, force, torque, prng, cstats, params, dirs, kind,
+                            sparams, template, scratch, sbox, qnew, fv, rebound)
         done += 1
         stats[ST_SWEEPS] += 1
         if mode != 1:
@@ -426,15 +497,42 @@ def _sweep_loop(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torqu
 
 
 @njit(**JIT_FLAGS)
+def _cell_steps(c, start, order, grid, rows, rbox, anchor, quat, zmin, count, guide, force,
+                torque, prng, cstats, params, dirs, kind, sparams, template, scratch, sbox, qnew,
+                fv, rebound):
+    """One step of every pellet of cell ``c``, on borrowed arrays (see
+    :func:`_borrow`): every array here is held by :func:`run_sweeps`."""
+    grid, rows, rbox, anchor, quat = (_borrow(grid), _borrow(rows), _borrow(rbox),
+                                      _borrow(anchor), _borrow(quat))
+    zmin, count, guide, force, torque = (_borrow(zmin), _borrow(count), _borrow(guide),
+                                         _borrow(force), _borrow(torque))
+    start, order, prng, cstats = _borrow(start), _borrow(order), _borrow(prng), _borrow(cstats)
+    params, dirs, sparams, template = (_borrow(params), _borrow(dirs), _borrow(sparams),
+                                       _borrow(template))
+    scratch, sbox, qnew, fv = _borrow(scratch), _borrow(sbox), _borrow(qnew), _borrow(fv)
+    st, sc, sb, qn, f = cstats[c], scratch[c], sbox[c], qnew[c], fv[c]
+    for j in range(start[c], start[c + 1]):
+        p = order[j]
+        moves = _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, rebound,
+                         params, dirs, kind, sparams, template, sc, sb, qn, f, prng[p], st)
+        if anchor[p, 0] < zmin[p]:
+            zmin[p] = anchor[p, 0]
+            count[p] = 0
+        else:
+            count[p] += moves
+
+
+@njit(**JIT_FLAGS)
 def pour(grid, rows, rbox, anchor, quat, n_particles, n_new, z_lo, z_hi, cy, cx, r_place,
-         rng, kind, sparams, template, h, tries, drop, stats):
+         rng, prng, kind, sparams, template, h, tries, drop, stats):
     """Place up to ``n_new`` particles at random free positions and orientations.
 
     Centres are uniform in the disc of radius ``r_place`` voxels about
     ``(cy, cx)`` (voxel units, lattice frame) and in ``z_lo <= z < z_hi``
     (voxel index of the centre). With ``drop``, each placed particle falls
-    straight down, one voxel at a time, until its first contact. Returns the
-    new particle count.
+    straight down, one voxel at a time, until its first contact. Each placed
+    particle ``n`` gets its own random stream ``prng[n]``, seeded from the
+    next number of the pouring stream ``rng``. Returns the new particle count.
     """
     S = rows.shape[1]
     fv = np.zeros(7)
@@ -465,6 +563,7 @@ def pour(grid, rows, rbox, anchor, quat, n_particles, n_new, z_lo, z_hi, cy, cx,
                 placed = True
                 break
         if placed:
+            seed_stream(next_u64(rng), prng[n])
             n += 1
             stats[ST_POURED] += 1
         else:

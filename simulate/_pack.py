@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
+import numba
 import numpy as np
 import pandas as pd
 
@@ -29,7 +30,8 @@ from . import _kernels as K
 from ._shapes import box_size
 from ._spec import ALGORITHMS, BedSpec, SpecError, spec_to_dict
 
-__all__ = ["pack", "Progress", "CheckpointError", "SETTLING_CRITERION"]
+__all__ = ["pack", "Progress", "CheckpointError", "SETTLING_CRITERION", "default_threads",
+           "available_cores"]
 
 log = logging.getLogger(__name__)
 
@@ -51,7 +53,7 @@ _C_N, _C_NACTIVE, _C_STAGE, _C_SWEEPS, _C_TAPLEFT, _C_BATCH, _C_REASON, _C_CHECK
 _REASONS = ("running", "fill height reached", "domain full", "pour failed")
 _CHUNK_SWEEPS = 64
 _STATE_KEYS = ("grid", "rows", "rbox", "anchor", "quat", "zmin", "count", "guide", "force",
-               "torque", "active", "rng", "stats", "ctrl")
+               "torque", "active", "rng", "prng", "stats", "ctrl")
 
 
 class CheckpointError(BedscanError):
@@ -136,6 +138,11 @@ class _Run:
         p[K.P_ROT_CGP] = spec.digicgp.rotation_probability
         self.params = p
         self.dirs = _directions()
+        # cells of the sweep's colour phases (see simulate._kernels.run_sweeps)
+        self.cell = S + 1
+        self.ncz = (self.NZ + 2 * S) // self.cell + 1
+        self.ncy = (self.NY + 2 * S) // self.cell + 1
+        self.threads = 1
         self.sparams = self.shape.params()
         self.template = self.shape.template()
         N = self.n_max
@@ -152,6 +159,7 @@ class _Run:
             "torque": np.zeros((N, 3), np.float64),
             "active": np.zeros(N, np.int64),
             "rng": np.array(seed_words, np.uint64),
+            "prng": np.zeros((N, 4), np.uint64),
             "stats": np.zeros(K.N_STATS, np.int64),
             "ctrl": np.zeros(8, np.int64),
         }
@@ -193,7 +201,7 @@ class _Run:
         r_place = 0.5 * spec.column.diameter_mm / self.h
         n_new = K.pour(st["grid"], st["rows"], st["rbox"], st["anchor"], st["quat"], n_old,
                        self.batch_size, z_lo, z_hi, 0.5 * self.NY, 0.5 * self.NX,
-                       r_place, st["rng"], self.shape.kind, self.sparams, self.template, self.h,
+                       r_place, st["rng"], st["prng"], self.shape.kind, self.sparams, self.template, self.h,
                        spec.pour.tries, spec.pour.drop, st["stats"])
         if n_new == n_old:
             ctrl[_C_STAGE], ctrl[_C_REASON] = _DONE, 3
@@ -220,12 +228,14 @@ class _Run:
 
     def sweep(self, mode: int, max_sweeps: int) -> tuple[int, bool]:
         st = self.st
+        numba.set_num_threads(self.threads)
         return K.run_sweeps(
             st["grid"], st["rows"], st["rbox"], st["anchor"], st["quat"], st["zmin"],
             st["count"], st["guide"], st["force"], st["torque"], st["active"],
-            int(st["ctrl"][_C_NACTIVE]), int(st["ctrl"][_C_CHECK]), st["rng"], st["stats"],
+            int(st["ctrl"][_C_NACTIVE]), int(st["ctrl"][_C_CHECK]), st["prng"], st["stats"],
             self.params, self.dirs,
-            self.shape.kind, self.sparams, self.template, max_sweeps, mode)
+            self.shape.kind, self.sparams, self.template, max_sweeps, mode,
+            self.cell, self.ncz, self.ncy, self.threads == 1)
 
     def step(self) -> None:
         """Advance the state machine by one kernel call (or one pour)."""
@@ -278,7 +288,7 @@ class _Run:
         n = max(int(self.st["ctrl"][_C_N]), 1)
         arrays = {k: v for k, v in self.st.items()}
         for k in ("rows", "rbox", "anchor", "quat", "zmin", "count", "guide", "force", "torque",
-                  "active"):
+                  "active", "prng"):
             arrays[k] = arrays[k][:n]
         with atomic_path(path, suffix=".npz") as tmp:
             with open(tmp, "wb") as fh:
@@ -384,6 +394,37 @@ class _Run:
                         elapsed_s=time.monotonic() - t0)
 
 
+def available_cores() -> int:
+    """Cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:   # not on every platform
+        return os.cpu_count() or 1
+
+
+def default_threads(spec: BedSpec) -> int:
+    """Threads :func:`pack` uses by default for ``spec``: the cores this
+    process may use (:func:`available_cores`, at most numba's thread pool,
+    ``NUMBA_NUM_THREADS``), at most the cells of one colour across the
+    column (more threads than that would wait)."""
+    S = box_size(spec.particle.make(), spec.voxel_mm)
+    across = int(math.ceil(spec.column.diameter_mm / spec.voxel_mm)) + 2
+    usable = max(1, (across // (S + 1) + 1) // 2)
+    return max(1, min(available_cores(), numba.config.NUMBA_NUM_THREADS, usable))
+
+
+def _check_threads(threads: Any, run: "_Run") -> int:
+    if threads is None:
+        return default_threads(run.spec)
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        raise SpecError(f"pack: threads = {threads!r}: expected a positive integer")
+    limit = numba.config.NUMBA_NUM_THREADS
+    if threads > limit:
+        raise SpecError(f"pack: threads = {threads}: more than numba's thread pool ({limit}; "
+                        f"set NUMBA_NUM_THREADS before starting Python to raise it)")
+    return int(threads)
+
+
 def _seed_words(rng: Any) -> tuple[Any, np.ndarray]:
     if isinstance(rng, np.random.Generator):
         gen, seed = rng, None
@@ -403,7 +444,8 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
          progress: Callable[[Progress], None] | None = None,
          checkpoint: str | os.PathLike | None = None,
          checkpoint_every_s: float | None = None,
-         resume: bool = False) -> Bed:
+         resume: bool = False,
+         threads: int | None = None) -> Bed:
     """Pack a bed with DigiPac or DigiCGP on a voxel lattice.
 
     The column, its floor and its tubes are static obstacles on an isotropic
@@ -458,6 +500,18 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
     resume : bool
         Continue from ``checkpoint`` if it exists; the result equals the
         uninterrupted run's.
+    threads : int, optional
+        Threads that step pellets at the same time (default
+        :func:`default_threads`: the cores this process may use, at most
+        what the bed can use). The bed does not depend on it: same spec and
+        seed, same bytes, with any thread count. Each sweep cuts the lattice
+        into cells of one pellet box (plus a voxel) in ``z`` and ``y`` and
+        runs four colour phases; in a phase the cells of one colour, two
+        cells apart, step their pellets in parallel, each pellet drawing from
+        its own random stream (a synchronous sublattice scheme; see
+        :func:`simulate._kernels.run_sweeps`). Repeats of an ensemble run on
+        processes (:func:`run_ensemble`), each with ``threads`` threads, so
+        ``jobs * threads`` should not exceed the cores.
 
     Returns
     -------
@@ -497,6 +551,7 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
         raise SpecError(f"{spec.source}: algorithm = {algorithm!r}: must be one of {ALGORITHMS}")
     seed, words = _seed_words(spec.run.seed if rng is None else rng)
     run = _Run(spec, algorithm, words)
+    run.threads = _check_threads(threads, run)
     meta = run.meta(seed if seed is not None else [int(v) for v in words])
     every = spec.run.checkpoint_every_s if checkpoint_every_s is None else checkpoint_every_s
     ck = Path(checkpoint) if checkpoint is not None else None
