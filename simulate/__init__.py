@@ -10,7 +10,7 @@ from ._mesh_shapes import (SHAPE_FACTORIES, MeshShape, ShapeFileError, mesh_occu
                            raschig_ring, raschig_ring_mesh, shape_surface_from_description,
                            template_shape, trilobe, trilobe_area_mm2, trilobe_mesh)
 from ._pack import (SETTLING_CRITERION, CheckpointError, Progress, available_cores,
-                    default_threads, pack)
+                    default_threads, limit_threads, pack)
 from ._shapes import Cylinder, Shape, Sphere, TemplateShape, voxelise
 from ._spec import (
     ALGORITHMS, BedSpec, ColumnSpec, DigiCGPSpec, LatticeSpec, MotionSpec, ParticleSpec,
@@ -20,7 +20,7 @@ from ._spec import (
 
 __all__ = [
     "pack", "Progress", "CheckpointError", "SETTLING_CRITERION", "default_threads",
-    "available_cores",
+    "available_cores", "limit_threads",
     "load_spec", "spec_path", "spec_from_dict", "spec_to_dict", "spec_with", "SpecError", "SpecWarning",
     "BedSpec", "ColumnSpec", "TubeSpec", "ParticleSpec", "LatticeSpec", "PourSpec",
     "SettleSpec", "MotionSpec", "DigiCGPSpec", "TapSpec", "RunSpec", "ALGORITHMS",

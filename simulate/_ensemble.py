@@ -43,7 +43,7 @@ import pandas as pd
 from compare import (Bed, BedscanError, __version__, atomic_path, bulk_voidage, radial_voidage,
                      to_jsonable, wall_minimum, write_bed)
 
-from ._pack import pack
+from ._pack import available_cores, limit_threads, pack
 from ._spec import BedSpec, spec_to_dict, spec_with
 
 __all__ = [
@@ -235,6 +235,10 @@ def executor(jobs: int = 1, scheduler: str | None = None, *,
     ----------
     jobs : int
         Local worker processes (1 = this process). Ignored with ``scheduler``.
+        Each worker packs its beds with its share of the cores
+        (``available_cores() // jobs`` threads by default, see
+        :func:`simulate.pack`), so that processes across repeats and threads
+        within a bed together use the cores once.
     scheduler : str, optional
         Address of a running Dask scheduler (``tcp://host:8786``); each task
         is submitted there and the workers must be able to import
@@ -267,9 +271,12 @@ def executor(jobs: int = 1, scheduler: str | None = None, *,
     if jobs == 1:
         yield _Serial()
         return
-    # spawn: no fork of a process that may hold threads (numba, a Dask client)
+    # spawn: no fork of a process that may hold threads (numba, a Dask client);
+    # each worker's beds use its share of the cores (threads x processes <= cores)
+    share = max(1, available_cores() // int(jobs))
     with ProcessPoolExecutor(max_workers=int(jobs),
-                             mp_context=multiprocessing.get_context("spawn")) as pool:
+                             mp_context=multiprocessing.get_context("spawn"),
+                             initializer=limit_threads, initargs=(share,)) as pool:
         yield _Pool(pool)
 
 

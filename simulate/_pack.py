@@ -31,7 +31,7 @@ from ._shapes import box_size
 from ._spec import ALGORITHMS, BedSpec, SpecError, spec_to_dict
 
 __all__ = ["pack", "Progress", "CheckpointError", "SETTLING_CRITERION", "default_threads",
-           "available_cores"]
+           "available_cores", "limit_threads"]
 
 log = logging.getLogger(__name__)
 
@@ -400,15 +400,26 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
+_THREAD_LIMIT: list[int] = []
+
+
+def limit_threads(n: int) -> None:
+    """Let :func:`default_threads` give this process at most ``n`` threads
+    (set in each worker of a pool of processes, its share of the cores)."""
+    _THREAD_LIMIT[:] = [max(1, int(n))]
+
+
 def default_threads(spec: BedSpec) -> int:
     """Threads :func:`pack` uses by default for ``spec``: the cores this
     process may use (:func:`available_cores`, at most numba's thread pool,
-    ``NUMBA_NUM_THREADS``), at most the cells of one colour across the
-    column (more threads than that would wait)."""
+    ``NUMBA_NUM_THREADS``, and in a worker of a process pool its share, see
+    :func:`limit_threads`), at most the cells of one colour across the column
+    (more threads than that would wait)."""
     S = box_size(spec.particle.make(), spec.voxel_mm)
     across = int(math.ceil(spec.column.diameter_mm / spec.voxel_mm)) + 2
     usable = max(1, (across // (S + 1) + 1) // 2)
-    return max(1, min(available_cores(), numba.config.NUMBA_NUM_THREADS, usable))
+    cap = _THREAD_LIMIT[0] if _THREAD_LIMIT else available_cores()
+    return max(1, min(cap, available_cores(), numba.config.NUMBA_NUM_THREADS, usable))
 
 
 def _check_threads(threads: Any, run: "_Run") -> int:
