@@ -1,0 +1,62 @@
+"""One bed on several threads: the same bytes whatever the thread count."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from simulate import SpecError, default_threads, pack, spec_from_dict
+
+BED = {"name": "threads", "column": {"diameter_mm": 40.0, "fill_height_mm": 8.0},
+       "tubes": [{"radial_mm": 9.0, "angle_deg": 30.0, "diameter_mm": 6.0}],
+       "particle": {"shape": "cylinder", "diameter_mm": 4.0},
+       "lattice": {"voxels_per_dp": 8}, "pour": {"batch_size": 30}}
+
+CHILD = r"""
+import hashlib, json, sys, tempfile, os
+import numba
+from compare import write_bed
+from simulate import pack, spec_from_dict
+from simulate._shapes import box_size
+spec = spec_from_dict(json.loads(sys.argv[1]), "threads.toml")
+out = {"pool": numba.config.NUMBA_NUM_THREADS, "beds": {}}
+with tempfile.TemporaryDirectory() as tmp:
+    for algo in ("digipac", "digicgp"):
+        for t in (1, 2, 4, 8):
+            bed = pack(spec, algorithm=algo, rng=5, threads=t)
+            path = os.path.join(tmp, f"{algo}{t}.tif")
+            write_bed(path, bed)
+            with open(path, "rb") as fh:
+                out["beds"][f"{algo} {t}"] = hashlib.sha256(fh.read()).hexdigest()
+        # cells of the colour phases across the pellets' centres (y): several
+        # cells of one colour step at once only if the bed spans 4 or more
+        S = box_size(spec.particle.make(), spec.voxel_mm)
+        y_vox = bed.particles["y_mm"] / spec.voxel_mm
+        out[algo + " y_cells"] = int((y_vox.max() - y_vox.min()) // (S + 1))
+print(json.dumps(out))
+"""
+
+
+def test_same_bytes_with_1_2_4_8_threads():
+    env = dict(os.environ, NUMBA_NUM_THREADS="8")
+    res = subprocess.run([sys.executable, "-c", CHILD, json.dumps(BED)], env=env,
+                         capture_output=True, text=True, check=True, timeout=600)
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert out["pool"] == 8
+    for algo in ("digipac", "digicgp"):
+        assert out[algo + " y_cells"] >= 4
+        hashes = {out["beds"][f"{algo} {t}"] for t in (1, 2, 4, 8)}
+        assert len(hashes) == 1, out["beds"]
+    assert out["beds"]["digipac 1"] != out["beds"]["digicgp 1"]
+
+
+def test_thread_count_is_checked():
+    spec = spec_from_dict(BED, "threads.toml")
+    for bad in (0, -1, 2.0, True):
+        with pytest.raises(SpecError, match="threads"):
+            pack(spec, rng=1, threads=bad)
+    with pytest.raises(SpecError, match="thread pool"):
+        pack(spec, rng=1, threads=10_000)
+    assert 1 <= default_threads(spec) <= (os.cpu_count() or 1)
