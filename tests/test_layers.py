@@ -11,7 +11,8 @@ compare <- simulate <- bedscan (imaging) <- bedscan.workflows <- bedscan.cli:
   nor ``bedscan.cli``, and ``bedscan.workflows`` does not import
   ``bedscan.cli``;
 * every command of ``bedscan.cli.COMMANDS`` is a module of ``bedscan/cli/``
-  named like the command.
+  named like the command;
+* no module of the three packages is longer than :data:`MAX_LINES` lines.
 
 Imports inside functions count, and so do ``importlib.import_module`` and
 ``__import__`` calls (a formatted name counts by its constant prefix).
@@ -24,6 +25,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("compare", "simulate", "bedscan")
+MAX_LINES = 700
+"""The longest a module may be (lines)."""
 
 
 def module_name(path: Path, root: Path) -> str:
@@ -117,6 +120,30 @@ def test_every_command_is_a_module_named_like_it():
 
     for name in COMMANDS:
         assert (ROOT / "bedscan" / "cli" / f"{name}.py").is_file(), name
+
+
+def long_modules(root: Path, limit: int = MAX_LINES) -> list[str]:
+    """``"path: N lines"`` for every module of the packages longer than ``limit``."""
+    out = []
+    for pkg in PACKAGES:
+        for path in sorted((root / pkg).rglob("*.py")):
+            n = len(path.read_text(encoding="utf-8").splitlines())
+            if n > limit:
+                out.append(f"{path.relative_to(root).as_posix()}: {n} lines")
+    return out
+
+
+def test_no_module_is_longer_than_700_lines():
+    assert long_modules(ROOT) == []
+
+
+def test_the_line_check_fails_on_a_long_module(tmp_path):
+    root = _copy_packages(tmp_path)
+    assert long_modules(root) == []
+    longest = max((root / "simulate").glob("*.py"), key=lambda p: len(p.read_text().splitlines()))
+    n = len(longest.read_text().splitlines())
+    longest.write_text(longest.read_text() + "\n" * (MAX_LINES + 1 - n))
+    assert long_modules(root) == [f"simulate/{longest.name}: {MAX_LINES + 1} lines"]
 
 
 def _copy_packages(tmp_path: Path) -> Path:

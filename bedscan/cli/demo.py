@@ -14,14 +14,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "demo", help="the whole loop on the shipped samples (scan, DigiPac/DigiCGP, compare, report)",
         description="Scan the sample section photographs in data/samples, pack the matching bed with "
-                    "DigiPac and DigiCGP (4 repeats each at a reduced lattice resolution), compare and write the HTML report.")
+                    "DigiPac and DigiCGP (4 repeats each at the spec's lattice resolution), compare and write the HTML report.")
     p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
                    help=f"output folder (default ./{DEFAULT_OUT})")
     p.add_argument("--samples", metavar="DIR", help="sample folder (default: the project's data/samples)")
     p.add_argument("--repeats", type=int, default=DEMO_REPEATS,
                    help=f"packings per algorithm (default {DEMO_REPEATS}, as the paper)")
     p.add_argument("--voxels-per-dp", type=float, default=DEMO_VOXELS_PER_DP,
-                   help=f"lattice resolution of the packings (default {DEMO_VOXELS_PER_DP:g}; the specs use 16)")
+                   help="lattice resolution of the packings (default: the spec's own, 16 for the "
+                        "shipped specs)")
     p.add_argument("--seed", type=int, default=1,
                    help="base seed; repeat i uses simulate.repeat_seeds(seed, repeats)[i] (default 1)")
     p.add_argument("--jobs", type=int, default=DEFAULT_JOBS,

@@ -7,6 +7,11 @@ repeat=i)`` (seed ``simulate.repeat_seeds(SEED, N)[i]``: independent
 streams, the seeds ``bedscan sweep`` uses) and is written to
 ``BED_r<i>.tif``. Each bed is summarised through :mod:`compare` (bulk
 voidage).
+Threads (``--threads``, default: the cores available, at most what the bed
+can use) step pellets of one bed that are far apart at the same time; the
+bed is the same, byte for byte, with any thread count. Repeats on several
+processes share the cores: each process uses ``cores // jobs`` threads unless
+``--threads`` says otherwise.
 A run writes a checkpoint ``BED.tif.ckpt.npz`` every ``--checkpoint-every``
 seconds; after a kill, the same command with ``--resume`` finishes to the
 bed an uninterrupted run gives.
@@ -39,6 +44,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--repeats", type=int, default=1,
                    help="independent repeats written to BED_r<i>.tif (default 1)")
     p.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
+    p.add_argument("--threads", type=int, default=None, metavar="N",
+                   help="threads within each bed (default: the cores available, divided "
+                        "among --jobs processes, at most what the bed can use); the bed does "
+                        "not depend on it")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run the repeats on an existing Dask cluster (e.g. tcp://head:8786) "
                         "instead of local processes; workers need the spec and output paths")
@@ -61,7 +70,7 @@ def _outputs(out: Path, repeats: int) -> list[Path]:
 
 def _simulate_one(spec_path: str, overrides: list[tuple[str, Any]], algorithm: str | None,
                   seed: int, repeat: int | None, out: str, every: float | None, resume: bool, label: str,
-                  quiet: bool) -> dict[str, Any]:
+                  quiet: bool, threads: int | None = None) -> dict[str, Any]:
     """Pack one bed and write it: ``pack(spec, rng=seed)``, or repeat ``repeat`` of base seed ``seed``."""
     from simulate import load_spec, pack, pack_repeat, repeat_seeds, spec_with
 
@@ -82,7 +91,7 @@ def _simulate_one(spec_path: str, overrides: list[tuple[str, Any]], algorithm: s
 
     t0 = time.monotonic()
     options = {"progress": show, "checkpoint": f"{out}.ckpt.npz", "checkpoint_every_s": every,
-               "resume": resume}
+               "resume": resume, "threads": threads}
     if repeat is None:
         bed = pack(spec, algorithm, seed, **options)
     else:
@@ -106,6 +115,8 @@ def run(args: argparse.Namespace) -> int:
         raise SpecError(f"--repeats {args.repeats}: must be >= 1")
     if args.jobs < 1:
         raise SpecError(f"--jobs {args.jobs}: must be >= 1")
+    if args.threads is not None and args.threads < 1:
+        raise SpecError(f"--threads {args.threads}: must be >= 1")
     overrides = parse_set(args.set)
     spec = load_spec(args.spec)                      # validate before starting workers
     for name, value in overrides:
@@ -119,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     if not outs[0].parent.is_dir():
         raise SpecError(f"{args.out}: output folder {outs[0].parent} does not exist")
     jobs = [(str(args.spec), overrides, args.algorithm, seed0, i, str(o), args.checkpoint_every,
-             args.resume, f"{spec.name} seed {seed}", args.quiet)
+             args.resume, f"{spec.name} seed {seed}", args.quiet, args.threads)
             for seed, i, o in zip(seeds, repeats, outs)]
     if args.scheduler is not None:       # the workers may run elsewhere: absolute paths
         jobs = [(str(Path(j[0]).resolve()), *j[1:5], str(Path(j[5]).resolve()), *j[6:]) for j in jobs]

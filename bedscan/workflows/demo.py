@@ -3,13 +3,16 @@
 :func:`run_demo` scans the sample section photographs in ``data/samples/``,
 packs the matching bed with DigiPac and DigiCGP (the bed spec named by the
 samples, or one derived from the scanned geometry), compares the
-predictions with the scan and writes the report. The lattice resolution
-is reduced so that the loop takes minutes rather than hours; the settings
-are written into the report's notes:
+predictions with the scan and writes the report. The packings use the
+spec's own lattice (16 voxels per pellet diameter, where DigiCGP's settling
+defaults were calibrated) unless told otherwise; the settings are written
+into the report's notes:
 
-* ``voxels_per_dp`` (default :data:`DEMO_VOXELS_PER_DP`, where the bed
-  specs use 16);
+* ``voxels_per_dp`` (default :data:`DEMO_VOXELS_PER_DP`: the spec's own);
 * ``repeats`` (default :data:`DEMO_REPEATS`, as the paper).
+
+The repeats run on ``jobs`` processes, each bed on its share of the cores
+(threads, see :func:`simulate.pack`).
 """
 
 from __future__ import annotations
@@ -32,8 +35,9 @@ __all__ = ["run_demo", "DemoResult", "DemoError", "find_samples", "SampleSet",
 
 log = logging.getLogger(__name__)
 
-DEMO_VOXELS_PER_DP = 10.0
-"""Lattice resolution of the demo's packings (voxels per pellet diameter)."""
+DEMO_VOXELS_PER_DP = None
+"""Lattice resolution of the demo's packings (voxels per pellet diameter):
+``None``, the bed spec's own (16 for the shipped specs)."""
 DEMO_REPEATS = 4
 """Repeats per algorithm in the demo (as the paper: four)."""
 DEFAULT_OUT = "bedscan-demo"
@@ -153,7 +157,7 @@ def _matching_spec(options: dict[str, Any]) -> Path | None:
     return path if path.is_file() else None
 
 
-def _spec_for(samples: SampleSet, measured: Bed, voxels_per_dp: float):
+def _spec_for(samples: SampleSet, measured: Bed, voxels_per_dp: float | None):
     if samples.spec is not None:
         spec = simulate.load_spec(samples.spec)
         try:
@@ -174,7 +178,8 @@ def _spec_for(samples: SampleSet, measured: Bed, voxels_per_dp: float):
         }, "<derived from the scanned bed>")
         origin = "derived from the scanned bed's geometry (equilateral cylinders, spec defaults)"
     spec_vpd = float(spec.lattice.voxels_per_dp)
-    spec = simulate.spec_with(spec, "lattice.voxels_per_dp", float(voxels_per_dp))
+    if voxels_per_dp is not None:
+        spec = simulate.spec_with(spec, "lattice.voxels_per_dp", float(voxels_per_dp))
     return spec, origin, spec_vpd
 
 
@@ -191,7 +196,7 @@ class DemoResult:
 
 
 def run_demo(out_dir: str | Path = DEFAULT_OUT, *, samples: str | Path | None = None,
-             repeats: int = DEMO_REPEATS, voxels_per_dp: float = DEMO_VOXELS_PER_DP,
+             repeats: int = DEMO_REPEATS, voxels_per_dp: float | None = DEMO_VOXELS_PER_DP,
              seed: int = 1, n_rings: int = 50, jobs: int = 1,
              say: Callable[[str], None] = lambda text: None) -> DemoResult:
     """Scan the samples, pack the matching bed with DigiPac and DigiCGP, compare, report.
@@ -207,7 +212,7 @@ def run_demo(out_dir: str | Path = DEFAULT_OUT, *, samples: str | Path | None = 
         Packings per algorithm, seeds ``simulate.repeat_seeds(seed, repeats)``
         (the rule of ``bedscan simulate --repeats``).
     voxels_per_dp : float, optional
-        Lattice resolution of the packings.
+        Lattice resolution of the packings (default: the spec's own).
     seed : int, optional
         Base seed of the repeats.
     n_rings : int, optional
@@ -236,11 +241,12 @@ def run_demo(out_dir: str | Path = DEFAULT_OUT, *, samples: str | Path | None = 
     timings["scan"] = time.monotonic() - t0
     measured_path = write_bed(out / "measured.tif", measured)
     spec, origin, spec_vpd = _spec_for(found, measured, voxels_per_dp)
+    vpd = float(spec.lattice.voxels_per_dp)
     predicted: list[Bed] = []
     paths: list[Path] = []
     for algorithm in ("digipac", "digicgp"):
         t = time.monotonic()
-        say(f"packing {spec.name} with {algorithm}: {repeats} repeat(s) at {voxels_per_dp:g} "
+        say(f"packing {spec.name} with {algorithm}: {repeats} repeat(s) at {vpd:g} "
             f"voxels per dp on {jobs} process(es)")
 
         def keep(res: Any, _values: dict[str, Any], algorithm: str = algorithm) -> None:
@@ -256,8 +262,9 @@ def run_demo(out_dir: str | Path = DEFAULT_OUT, *, samples: str | Path | None = 
     t = time.monotonic()
     notes = (
         f"Demo settings (bedscan demo): {repeats} repeat(s) per algorithm (the paper averages 4), "
-        f"lattice {voxels_per_dp:g} voxels per pellet diameter (the spec's "
-        f"{spec_vpd:g}; reduced for speed), seeds simulate.repeat_seeds({seed}, {int(repeats)}) "
+        f"lattice {vpd:g} voxels per pellet diameter ("
+        + ("the spec's own" if vpd == spec_vpd else f"the spec's {spec_vpd:g}; changed for this run")
+        + f"), seeds simulate.repeat_seeds({seed}, {int(repeats)}) "
         "as bedscan simulate --repeats uses.",
         f"Measured bed: scan of the sample sections {found.sections.name}/ "
         f"(rendered from the synthetic bed {found.truth.name if found.truth else 'unknown'}; "
