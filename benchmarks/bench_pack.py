@@ -8,12 +8,17 @@ a speed figure means nothing without the voidage it reached.
 
 Usage::
 
-    python benchmarks/bench_pack.py                 # everything (several minutes)
-    python benchmarks/bench_pack.py --quick         # paper beds only, 3 runs each
-    python benchmarks/bench_pack.py --repeats 5 --algorithms digipac digicgp
+    python benchmarks/bench_pack.py --quick                  # paper beds only, 3 runs each
+    python benchmarks/bench_pack.py --quick --threads 1 --against OTHER/python
+    python benchmarks/bench_pack.py --cli --against OTHER/python   # `bedscan simulate`, default options
+    python benchmarks/bench_pack.py --threads-scaling        # TA2 DigiCGP, 1 and 2 threads
+    python benchmarks/bench_pack.py --scaling --plot scaling.png   # industrial bed, growth of time
 
-On a shared machine the timings are pessimistic; CPU time is the steadier
-figure.
+``--against`` names the Python of another installation (for example a
+virtual environment of an older commit): each case then runs on both,
+interleaved run by run, and the ratios are printed. On a shared machine
+the timings are pessimistic; CPU time is the steadier figure, and the load
+(``os.getloadavg``) is printed before and after.
 """
 
 from __future__ import annotations
@@ -21,9 +26,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import statistics
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,8 +43,12 @@ args = json.loads(sys.argv[1])
 spec = load_spec(args["spec"])
 for name, value in args["set"].items():
     spec = spec_with(spec, name, value)
+import inspect
+kw = {}
+if args["threads"] is not None and "threads" in inspect.signature(pack).parameters:
+    kw["threads"] = args["threads"]      # an engine without threads runs on one
 t, c = time.perf_counter(), time.process_time()
-bed = pack(spec, algorithm=args["algorithm"], rng=args["seed"])
+bed = pack(spec, algorithm=args["algorithm"], rng=args["seed"], **kw)
 wall, cpu = time.perf_counter() - t, time.process_time() - c
 bv = compare.bulk_voidage(bed)
 counters = bed.provenance["settling"]["counters"]
@@ -47,21 +58,40 @@ print(json.dumps({"wall_s": wall, "cpu_s": cpu, "pellets": len(bed.particles),
 """
 
 
-def run_one(spec: str, algorithm: str, seed: int, overrides: dict | None = None) -> dict:
-    """Pack once in a fresh process; returns its measurements."""
+def run_one(spec: str, algorithm: str, seed: int, overrides: dict | None = None,
+            python: str = sys.executable, threads: int | None = None) -> dict:
+    """Pack once in a fresh process of ``python``; returns its measurements."""
     arg = json.dumps({"spec": str(ROOT / spec), "algorithm": algorithm, "seed": seed,
-                      "set": overrides or {}})
-    out = subprocess.run([sys.executable, "-c", CHILD, arg], cwd=ROOT, check=True,
+                      "set": overrides or {}, "threads": threads})
+    out = subprocess.run([python, "-c", CHILD, arg], cwd=ROOT, check=True,
                          capture_output=True, text=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def median_of(spec: str, algorithm: str, repeats: int, overrides: dict | None = None) -> dict:
-    runs = [run_one(spec, algorithm, seed, overrides) for seed in range(1, repeats + 1)]
-    med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
-    med["voidage_sd"] = statistics.stdev(r["voidage"] for r in runs) if repeats > 1 else 0.0
-    med["n"] = repeats
-    return med
+def run_cli(spec: str, algorithm: str, python: str) -> dict:
+    """``bedscan simulate SPEC --algorithm A`` with default options, in ``python``: wall
+    seconds of the whole command and the CPU seconds of the child."""
+    import resource
+    import time
+
+    with tempfile.TemporaryDirectory() as tmp:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t = time.perf_counter()
+        subprocess.run([python, "-m", "bedscan", "simulate", str(ROOT / spec), "--algorithm",
+                        algorithm, "--out", os.path.join(tmp, "bed.tif"), "--quiet"],
+                       cwd=ROOT, check=True, capture_output=True, text=True)
+        wall = time.perf_counter() - t
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"wall_s": wall, "cpu_s": cpu}
+
+
+def med(runs: list[dict]) -> dict:
+    out = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+    if "voidage" in runs[0]:
+        out["voidage_sd"] = statistics.stdev(r["voidage"] for r in runs) if len(runs) > 1 else 0.0
+    out["n"] = len(runs)
+    return out
 
 
 def slope(x: list[float], y: list[float]) -> float:
@@ -83,50 +113,168 @@ HEADER = (f"{'case':<34} {'pellets':>7} {'wall s':>8} {'cpu s':>8} {'M att.':>8}
           f"{'us/att':>7} {'peak MB':>8} {'voidage':>8}")
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=3, help="runs per paper bed (median)")
-    ap.add_argument("--algorithms", nargs="+", default=["digipac", "digicgp"])
-    ap.add_argument("--beds", nargs="+", default=["TA1", "TA2"], help="paper beds to time")
-    ap.add_argument("--quick", action="store_true", help="paper beds only")
-    args = ap.parse_args(argv)
+def load() -> str:
+    return "load average %.2f %.2f %.2f" % os.getloadavg()
 
-    run_one("data/beds/TA1.toml", "digipac", 1, {"column.fill_height_mm": 30.0})   # warm-up
-    print("paper beds at 16 voxels per dp, median of", args.repeats, "runs")
+
+def paper_beds(args: argparse.Namespace) -> None:
+    engines = [("this", sys.executable)] + ([("against", args.against)] if args.against else [])
+    print(f"paper beds at 16 voxels per dp, median of {args.repeats} runs, threads "
+          f"{args.threads if args.threads else 'default'}; engines: "
+          + ", ".join(f"{n} = {p}" for n, p in engines))
     print(HEADER)
     medians = {}
     for algo in args.algorithms:
         for bed in args.beds:
-            r = median_of(f"data/beds/{bed}.toml", algo, args.repeats)
-            medians[(algo, bed)] = r
-            print(row(f"{bed} {algo}", r) + f"  (sd {r['voidage_sd']:.4f})", flush=True)
-    if "digipac" in args.algorithms and "digicgp" in args.algorithms:
-        for bed in args.beds:
-            ratio = medians[("digicgp", bed)]["cpu_s"] / medians[("digipac", bed)]["cpu_s"]
-            print(f"{bed}: DigiCGP / DigiPac CPU time = {ratio:.2f}")
-    if args.quick:
-        return 0
+            runs: dict[str, list] = {n: [] for n, _ in engines}
+            for seed in range(1, args.repeats + 1):
+                for name, py in engines:          # interleaved, run by run
+                    runs[name].append(run_one(f"data/beds/{bed}.toml", algo, seed, None, py,
+                                              args.threads))
+            for name, _ in engines:
+                r = medians[(name, algo, bed)] = med(runs[name])
+                print(row(f"{bed} {algo} [{name}]", r) + f"  (sd {r['voidage_sd']:.4f})",
+                      flush=True)
+    for name, _ in engines:
+        if "digipac" in args.algorithms and "digicgp" in args.algorithms:
+            for bed in args.beds:
+                ratio = medians[(name, "digicgp", bed)]["cpu_s"] / medians[(name, "digipac", bed)]["cpu_s"]
+                print(f"[{name}] {bed}: DigiCGP / DigiPac CPU time = {ratio:.2f}")
+    if args.against:
+        for algo in args.algorithms:
+            for bed in args.beds:
+                a, b = medians[("against", algo, bed)], medians[("this", algo, bed)]
+                print(f"{bed} {algo}: against / this = {a['cpu_s'] / b['cpu_s']:.2f} (CPU), "
+                      f"{a['wall_s'] / b['wall_s']:.2f} (wall)")
 
-    print("\ntime against pellet count (TA2 geometry, 5.3 mm pellets, 16 voxels per dp, "
-          "DigiPac, fill height varied)")
+
+def cli(args: argparse.Namespace) -> None:
+    engines = [("this", sys.executable)] + ([("against", args.against)] if args.against else [])
+    print(f"`bedscan simulate SPEC --algorithm A` with default options, median of "
+          f"{args.repeats} runs, interleaved")
+    for algo in args.algorithms:
+        for bed in args.beds:
+            runs: dict[str, list] = {n: [] for n, _ in engines}
+            for _ in range(args.repeats):
+                for name, py in engines:
+                    runs[name].append(run_cli(f"data/beds/{bed}.toml", algo, py))
+            m = {n: med(runs[n]) for n in runs}
+            text = "; ".join(f"[{n}] wall {m[n]['wall_s']:.1f} s (runs "
+                             + ", ".join(f"{r['wall_s']:.1f}" for r in runs[n])
+                             + f"), CPU {m[n]['cpu_s']:.1f} s" for n in runs)
+            if args.against:
+                text += f"; wall ratio against / this = {m['against']['wall_s'] / m['this']['wall_s']:.2f}"
+            print(f"{bed} {algo}: {text}", flush=True)
+
+
+def threads_scaling(args: argparse.Namespace) -> None:
+    counts = [1, 2]
+    print(f"TA2 DigiCGP, threads {counts}, interleaved, median of {args.repeats} runs")
+    runs: dict[int, list] = {t: [] for t in counts}
+    for seed in range(1, args.repeats + 1):
+        for t in counts:
+            runs[t].append(run_one("data/beds/TA2.toml", "digicgp", seed, None, sys.executable, t))
     print(HEADER)
-    counts, times = [], []
-    for fill in (12.0, 19.0, 37.0, 74.0, 110.0):
-        r = run_one("data/beds/TA2.toml", "digipac", 1, {"column.fill_height_mm": fill})
+    for t in counts:
+        print(row(f"TA2 digicgp, {t} thread(s)", med(runs[t])), "  wall runs:",
+              ", ".join(f"{r['wall_s']:.1f}" for r in runs[t]), flush=True)
+    print(f"speed-up, 2 threads over 1 (wall, medians): "
+          f"{med(runs[1])['wall_s'] / med(runs[2])['wall_s']:.2f}")
+
+
+def scaling(args: argparse.Namespace) -> None:
+    algo = args.algorithms[-1]
+    print(f"time against pellet count (industrial geometry, 5.3 mm pellets, 16 voxels per dp, "
+          f"{algo}, fill height varied)")
+    print(HEADER)
+    counts, times, walls, mems = [], [], [], []
+    for fill in args.fills:
+        r = run_one("data/beds/industrial.toml", algo, 1, {"column.fill_height_mm": fill},
+                    threads=args.threads)
         counts.append(r["pellets"])
         times.append(r["cpu_s"])
+        walls.append(r["wall_s"])
+        mems.append(r["peak_mb"])
         print(row(f"fill {fill:g} mm", r), flush=True)
-    print(f"scaling exponent: cpu time ~ pellets^{slope(counts, times):.2f}")
-
-    print("\ntime against resolution (TA1, DigiPac)")
+    b = slope(counts, times)
+    print(f"scaling exponent: cpu time ~ pellets^{b:.2f}")
+    print(f"\ntime against resolution (TA1, {algo})")
     print(HEADER)
-    res, rtimes = [], []
-    for vpd in (8, 12, 16, 20, 24):
-        r = run_one("data/beds/TA1.toml", "digipac", 1, {"lattice.voxels_per_dp": vpd})
+    res, rtimes, rmems = [], [], []
+    for vpd in args.vpds:
+        r = run_one("data/beds/TA1.toml", algo, 1, {"lattice.voxels_per_dp": vpd},
+                    threads=args.threads)
         res.append(vpd)
         rtimes.append(r["cpu_s"])
+        rmems.append(r["peak_mb"])
         print(row(f"{vpd} voxels per dp", r), flush=True)
-    print(f"scaling exponent: cpu time ~ (voxels per dp)^{slope(res, rtimes):.2f}")
+    c = slope(res, rtimes)
+    print(f"scaling exponent: cpu time ~ (voxels per dp)^{c:.2f}")
+    if args.plot:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(2, 2, figsize=(10, 8))
+        ax[0, 0].loglog(counts, times, "o-", label="CPU")
+        ax[0, 0].loglog(counts, walls, "s--", label="wall")
+        ax[0, 0].loglog(counts, [times[0] * (n / counts[0]) ** 1.1 for n in counts], ":",
+                        color="grey", label="pellets^1.1")
+        ax[0, 0].set(xlabel="pellets", ylabel="seconds",
+                     title=f"industrial geometry, {algo}: time ~ pellets^{b:.2f}")
+        ax[0, 0].legend()
+        ax[0, 1].semilogx(counts, mems, "o-")
+        ax[0, 1].set(xlabel="pellets", ylabel="peak RSS (MB)", title="peak memory")
+        ax[1, 0].loglog(res, rtimes, "o-")
+        ax[1, 0].set(xlabel="voxels per dp", ylabel="CPU seconds",
+                     title=f"TA1, {algo}: time ~ (voxels per dp)^{c:.2f}")
+        ax[1, 1].plot(res, rmems, "o-")
+        ax[1, 1].set(xlabel="voxels per dp", ylabel="peak RSS (MB)", title="peak memory")
+        fig.tight_layout()
+        fig.savefig(args.plot, dpi=100)
+        print(f"plot: {args.plot}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3, help="runs per case (median)")
+    ap.add_argument("--algorithms", nargs="+", default=["digipac", "digicgp"])
+    ap.add_argument("--beds", nargs="+", default=["TA1", "TA2"], help="paper beds to time")
+    ap.add_argument("--threads", type=int, default=None, help="threads per bed (default: pack's)")
+    ap.add_argument("--against", metavar="PYTHON", default=None,
+                    help="the Python of another installation, timed side by side")
+    ap.add_argument("--quick", action="store_true", help="paper beds only")
+    ap.add_argument("--cli", action="store_true", help="time `bedscan simulate` (default options)")
+    ap.add_argument("--threads-scaling", action="store_true", help="TA2 DigiCGP on 1 and 2 threads")
+    ap.add_argument("--scaling", action="store_true",
+                    help="growth of time and memory with pellets (industrial) and voxels per dp")
+    ap.add_argument("--fills", type=float, nargs="+", default=[3.0, 6.0, 12.0, 25.0, 50.0, 115.0],
+                    help="fill heights of the industrial bed (mm) for --scaling")
+    ap.add_argument("--vpds", type=float, nargs="+", default=[8.0, 12.0, 16.0, 24.0, 32.0],
+                    help="voxels per dp of TA1 for --scaling")
+    ap.add_argument("--plot", default=None, help="PNG of the --scaling figures")
+    args = ap.parse_args(argv)
+
+    print(load())
+    run_one("data/beds/TA1.toml", "digipac", 1, {"column.fill_height_mm": 30.0})   # warm-up
+    if args.against:
+        run_one("data/beds/TA1.toml", "digipac", 1, {"column.fill_height_mm": 30.0}, args.against)
+    chosen = False
+    if args.cli:
+        cli(args)
+        chosen = True
+    if args.threads_scaling:
+        threads_scaling(args)
+        chosen = True
+    if args.scaling:
+        scaling(args)
+        chosen = True
+    if args.quick or not chosen:
+        paper_beds(args)
+    if not (args.quick or chosen):
+        args.plot = args.plot or None
+        scaling(args)
+    print(load())
     return 0
 
 
