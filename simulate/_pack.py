@@ -282,7 +282,7 @@ class _Run:
     # -- checkpoints ----------------------------------------------------------------
     def meta(self, seed: Any) -> dict[str, Any]:
         return {"spec": spec_to_dict(self.spec), "algorithm": self.algorithm, "seed": seed,
-                "format": "simulate-checkpoint/1"}
+                "format": "simulate-checkpoint/2"}
 
     def save(self, path: Path, meta: dict[str, Any]) -> None:
         n = max(int(self.st["ctrl"][_C_N]), 1)
