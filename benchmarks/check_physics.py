@@ -64,10 +64,16 @@ def main(argv: list[str] | None = None) -> int:
             m_old, s_old = old_r[f"{algo}_mean"].to_numpy(), old_r[f"{algo}_sd"].to_numpy()
             ring_se = np.sqrt(s_new ** 2 / n + s_old ** 2 / rn)
             inside = np.abs(m_new - m_old) <= 2 * ring_se
+            in_band = np.abs(m_new - m_old) <= s_old      # the reference's +-1 sd band
             res = {"bed": bed, "algorithm": algo, "n": n, "bulk_mean": mean, "bulk_sd": sd,
                    "reference_mean": rmean, "reference_sd": rsd, "reference_n": rn,
                    "difference": mean - rmean, "two_se": 2 * se, "bulk_within_2se": bool(bulk_ok),
                    "rings_within_2se": int(inside.sum()), "rings": int(len(inside)),
+                   "rings_within_reference_sd_band": int(in_band.sum()),
+                   "wall_distance_dp": new_r["wall_distance_dp"].round(4).tolist(),
+                   "radial_mean": m_new.round(5).tolist(), "radial_sd": s_new.round(5).tolist(),
+                   "reference_radial_mean": m_old.round(5).tolist(),
+                   "reference_radial_sd": s_old.round(5).tolist(),
                    "radial_max_abs_difference": float(np.max(np.abs(m_new - m_old))),
                    "radial_rms_difference": float(np.sqrt(np.mean((m_new - m_old) ** 2))),
                    "pellets_mean": float(row["pellets_mean"]), "wall_s": wall,
@@ -78,7 +84,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{bed} {algo}: bulk {mean:.4f} +- {sd:.4f} (n={n}) against {rmean:.4f} +- "
                   f"{rsd:.4f} (n={rn}): difference {mean - rmean:+.4f}, 2 SE {2 * se:.4f} "
                   f"{'within' if bulk_ok else 'OUTSIDE'}; rings within 2 SE "
-                  f"{int(inside.sum())}/{len(inside)}, radial RMS difference "
+                  f"{int(inside.sum())}/{len(inside)}, within the reference's sd band "
+                  f"{int(in_band.sum())}/{len(inside)}, radial RMS difference "
                   f"{res['radial_rms_difference']:.4f}; {wall:.0f} s", flush=True)
     if args.out:
         Path(args.out).write_text(json.dumps(results, indent=1))
