@@ -63,8 +63,11 @@ def run_one(spec: str, algorithm: str, seed: int, overrides: dict | None = None,
     """Pack once in a fresh process of ``python``; returns its measurements."""
     arg = json.dumps({"spec": str(ROOT / spec), "algorithm": algorithm, "seed": seed,
                       "set": overrides or {}, "threads": threads})
-    out = subprocess.run([python, "-c", CHILD, arg], cwd=ROOT, check=True,
-                         capture_output=True, text=True)
+    # a neutral working directory: `python -c` puts it first on sys.path, and
+    # each Python must import its own installation's packages
+    with tempfile.TemporaryDirectory() as tmp:
+        out = subprocess.run([python, "-c", CHILD, arg], cwd=tmp, check=True,
+                             capture_output=True, text=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -79,7 +82,7 @@ def run_cli(spec: str, algorithm: str, python: str) -> dict:
         t = time.perf_counter()
         subprocess.run([python, "-m", "bedscan", "simulate", str(ROOT / spec), "--algorithm",
                         algorithm, "--out", os.path.join(tmp, "bed.tif"), "--quiet"],
-                       cwd=ROOT, check=True, capture_output=True, text=True)
+                       cwd=tmp, check=True, capture_output=True, text=True)
         wall = time.perf_counter() - t
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
