@@ -16,15 +16,15 @@ from ._correlations import (VALIDITY, benyahia_oneill_2005_cylinders, benyahia_o
 from ._errors import BedError, BedscanError
 from ._features import RadialFeature, tube_band_dp, tube_peak, wall_minimum
 from ._io import atomic_path, read_bed, read_bed_header, write_bed, write_bed_streaming
-from ._orientation import Orientation, orientation
+from ._orientation import ANGLE_EDGES_DEG, Orientation, isotropic_angle_hist, orientation
 from ._reference import Reference, data_dir, load_reference, match_reference, percent_error
 from ._report import ReportFiles, match_reference_bed, write_report
 from ._validation import (BedRepeats, BedValidation, PlainValidation, ResolutionPoint, Target,
                           ValidationError, ValidationResult, validation_from_beds)
 from ._validation_report import write_validation
 from ._version import __version__
-from ._voidage import (BulkVoidage, RadialVoidage, SliceVoidage, bed_metrics, bulk_voidage,
-                       free_surface_mm, radial_voidage, slice_voidage)
+from ._voidage import (PAPER_WINDOW_MM, BulkVoidage, RadialVoidage, SliceVoidage, bed_metrics,
+                       bulk_voidage, free_surface_mm, radial_voidage, slice_voidage)
 from ._writers import to_jsonable, write_csv, write_json, write_text
 
 __all__ = [
@@ -33,9 +33,9 @@ __all__ = [
     "PARTICLE_COLUMNS", "read_bed", "read_bed_header", "write_bed", "write_bed_streaming",
     "atomic_path", "to_jsonable", "write_text", "write_csv", "write_json",
     "SliceVoidage", "BulkVoidage", "RadialVoidage", "slice_voidage", "bulk_voidage",
-    "radial_voidage", "free_surface_mm", "bed_metrics",
+    "radial_voidage", "free_surface_mm", "bed_metrics", "PAPER_WINDOW_MM",
     "RadialFeature", "wall_minimum", "tube_peak", "tube_band_dp",
-    "Orientation", "orientation",
+    "Orientation", "orientation", "ANGLE_EDGES_DEG", "isotropic_angle_hist",
     "Reference", "load_reference", "percent_error", "data_dir", "match_reference",
     "dixon_1988_spheres", "dixon_1988_cylinders", "benyahia_oneill_2005_spheres",
     "benyahia_oneill_2005_cylinders", "de_klerk_2003_spheres", "mueller_1992_spheres",

@@ -100,13 +100,26 @@ def _phase_hash(bed: Bed) -> str:
 def summarize_bed(bed: Bed, *, label: str = "", n_rings: int = 50,
                   radial_slices: Literal["bulk", "all"] = "bulk",
                   wall_window_dp: float = WALL_WINDOW_DP, wall_rise: float = WALL_RISE,
-                  tube_margin_dp: float = TUBE_MARGIN_DP) -> BedSummary:
-    """Measure one bed: bulk, radial and slice voidage and the radial features."""
+                  tube_margin_dp: float = TUBE_MARGIN_DP,
+                  window_mm: float | None = None) -> BedSummary:
+    """Measure one bed: bulk, radial and slice voidage and the radial features.
+
+    ``window_mm``: the measurement window from the floor
+    (:func:`compare.bulk_voidage`); the radial profile then accumulates the
+    bulk slices of the window, or (``radial_slices="all"``) every slice
+    below the window's top.
+    """
     if not isinstance(bed, Bed):
         raise TypeError(f"expected a Bed, got {type(bed).__name__}")
     try:
-        bulk = bulk_voidage(bed)
-        radial = radial_voidage(bed, n_rings, slices=radial_slices)
+        bulk = bulk_voidage(bed, window_mm=window_mm)
+        if window_mm is None:
+            radial = radial_voidage(bed, n_rings, slices=radial_slices)
+        elif radial_slices == "bulk":
+            radial = radial_voidage(bed, n_rings, slices="bulk", window_mm=window_mm)
+        else:
+            radial = radial_voidage(bed, n_rings,
+                                    slices=np.flatnonzero(bed.z_mm < bulk.surface_mm))
     except BedscanError as exc:
         raise CompareError(f"{label or bed.source}: {exc}") from None
     sl = slice_voidage(bed)
@@ -257,6 +270,21 @@ class Comparison:
     radial_slices: str
     parameters: dict[str, Any] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
+
+    def orientation(self) -> dict[str, Any]:
+        """:func:`compare.orientation` of the measured bed and of each predicted group.
+
+        Keys ``"measured"`` and each group's source; every bed counts the
+        pellets whose centre lies in its own bulk slices, the repeats of a
+        group pooled. A bed without a particle table counts none
+        (``n_counted == 0``).
+        """
+        from ._orientation import orientation
+
+        out = {"measured": orientation([self.measured.bed], [self.measured.bulk.z_range_mm])}
+        for g in self.groups:
+            out[g.source] = orientation([b.bed for b in g.beds], [b.bulk.z_range_mm for b in g.beds])
+        return out
 
     def group(self, source: str) -> GroupSummary:
         """The group of predicted beds with this ``source``."""
@@ -423,7 +451,8 @@ def compare_beds(measured: Bed, predicted: Sequence[Bed], *, n_rings: int = 50,
                  radial_slices: Literal["bulk", "all"] = "bulk",
                  labels: Sequence[str] | None = None, measured_label: str = "measured",
                  wall_window_dp: float = WALL_WINDOW_DP, wall_rise: float = WALL_RISE,
-                 tube_margin_dp: float = TUBE_MARGIN_DP) -> Comparison:
+                 tube_margin_dp: float = TUBE_MARGIN_DP,
+                 window_mm: float | None = None) -> Comparison:
     """Compare predicted beds with a measured bed.
 
     Parameters
@@ -446,6 +475,11 @@ def compare_beds(measured: Bed, predicted: Sequence[Bed], *, n_rings: int = 50,
         First-wall-minimum search (:func:`wall_minimum`).
     tube_margin_dp : float, optional
         Widening of the inserts' band for the tube peak (:func:`tube_band_dp`).
+    window_mm : float, optional
+        Measure every bed, measured and predicted alike, over the window from
+        the floor to ``window_mm`` (the seed paper sliced 50 mm of a bed about
+        60 mm tall: :data:`compare.PAPER_WINDOW_MM`), with the same
+        exclusions at both ends; stated in the parameters.
 
     Returns
     -------
@@ -481,7 +515,7 @@ def compare_beds(measured: Bed, predicted: Sequence[Bed], *, n_rings: int = 50,
         raise CompareError(f"radial_slices must be 'bulk' or 'all', got {radial_slices!r}")
     options = {"wall_window_dp": float(wall_window_dp), "wall_rise": float(wall_rise),
                "tube_margin_dp": float(tube_margin_dp)}
-    kw = dict(n_rings=n_rings, radial_slices=radial_slices, **options)
+    kw = dict(n_rings=n_rings, radial_slices=radial_slices, window_mm=window_mm, **options)
     m = summarize_bed(measured, label=measured_label, **kw)
     summaries = [summarize_bed(b, label=lab, **kw) for b, lab in zip(predicted, labels)]
     by_source: dict[str, list[BedSummary]] = {}
@@ -493,6 +527,10 @@ def compare_beds(measured: Bed, predicted: Sequence[Bed], *, n_rings: int = 50,
     parameters = {
         "n_rings": int(n_rings), "radial_slices": radial_slices,
         "bulk_exclusions_dp": {"bottom": 1.0, "top": 1.0},
+        "window_mm": window_mm,
+        "window": ("whole bed below its free surface" if window_mm is None else
+                   f"from the floor to {window_mm:g} mm (or the free surface if lower), "
+                   f"measured and predicted alike"),
         "wall_minimum": {"window_dp": options["wall_window_dp"], "rise": options["wall_rise"],
                          "rule": "running minimum from the wall until the voidage rises by more "
                                  "than 'rise' above it"},

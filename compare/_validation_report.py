@@ -18,6 +18,7 @@ import pandas as pd
 from ._comparison import GroupSummary
 from ._html import CSS, img, num, pm, source_label, table
 from ._orientation import NEAR_WALL_DP, PARALLEL_COS
+from ._plots import plot_axis_angles
 from ._reference import percent_error
 from ._validation import (ALGORITHMS, CALIBRATION, PlainValidation, Target, ValidationError,
                           ValidationResult, slices_text)
@@ -117,20 +118,40 @@ def _pass(t: Target) -> str:
     return ("<b style='color:#1a7f37'>PASS</b>" if t.passed else "<b style='color:#b42318'>FAIL</b>")
 
 
+def _orientation_items(result: ValidationResult) -> list[tuple[str, dict[str, Any]]]:
+    """Per bed: its orientations, the measured (segmented) bed's first when there is one."""
+    items = []
+    for name, orient in ([(b.name, b.orientation) for b in result.beds]
+                         + [(p.name, p.orientation) for p in result.plain if p.shape == "cylinder"]):
+        both = {}
+        if name in result.measured_orientation:
+            both["measured"] = result.measured_orientation[name]
+        both.update({a: orient[a] for a in ("digicgp", "digipac") if a in orient})
+        items.append((name, both))
+    return items
+
+
 def _orientation_rows(result: ValidationResult) -> list[list[str]]:
     rows = []
-    items = [(b.name, b.orientation) for b in result.beds]
-    items += [(p.name, p.orientation) for p in result.plain if p.shape == "cylinder"]
-    for name, orient in items:
-        for alg in ("digicgp", "digipac"):
-            o = orient.get(alg)
-            if o is None:
-                continue
-            rows.append([name, source_label(alg), str(o.n_near_wall), num(o.fraction_parallel_to_wall),
-                         num(o.mean_cos_wall_near_wall), num(o.mean_cos_z_near_wall),
-                         num(o.fraction_vertical_near_wall), str(o.n_bulk), num(o.mean_cos_z_bulk),
+    for name, orient in _orientation_items(result):
+        for src, o in orient.items():
+            label = "measured (segmented)" if src == "measured" else source_label(src)
+            rows.append([name, label, str(o.n_counted), num(o.pellets_per_cm3), str(o.n_near_wall),
+                         num(o.fraction_parallel_to_wall), num(o.mean_cos_wall_near_wall),
+                         num(o.mean_cos_z_near_wall), num(o.fraction_vertical_near_wall), str(o.n_bulk),
+                         num(o.fraction_parallel_to_wall_bulk), num(o.mean_cos_z_bulk),
                          num(o.fraction_vertical_bulk)])
     return rows
+
+
+def _angle_png(result: ValidationResult) -> bytes | None:
+    panels = []
+    for name, orient in _orientation_items(result):
+        series = [(src, "measured (segmented)" if src == "measured" else source_label(src), o)
+                  for src, o in orient.items() if o.n_counted and np.isfinite(o.hist_angle_z_deg).all()]
+        if series:
+            panels.append((name, series))
+    return plot_axis_angles(panels) if panels else None
 
 
 def _html(result: ValidationResult) -> str:
@@ -153,7 +174,8 @@ def _html(result: ValidationResult) -> str:
         f"<p class='note'>Every bed packed with DigiPac and DigiCGP, {p['repeats']} repeats each (seeds: "
         f"{h.escape(p['seed_rule'])}); every metric computed by <code>compare</code>. Bulk voidage: "
         f"{h.escape(p['bulk_voidage'])}. Radial voidage: {p['n_rings']} rings of equal width, accumulated "
-        f"over {slices_text(p['radial_slices'])}. Written by bedscan {h.escape(str(p['version']))}.</p>",
+        f"over {slices_text(p['radial_slices'])}. Measurement window: {h.escape(str(p.get('window', 'whole bed')))}. "
+        f"Written by bedscan {h.escape(str(p['version']))}.</p>",
         "<h2>Calibration</h2>", f"<p class='note'>{h.escape(CALIBRATION)}</p>",
     ]
     if result.beds:
@@ -171,6 +193,7 @@ def _html(result: ValidationResult) -> str:
                    table_id="targets", caption="Pass/fail targets, evaluated on our DigiCGP repeat-mean "
                                                "bulk voidage and radial profile."),
         ]
+        parts += _differences_html(result)
         ff = features_frame(result)
         frows = []
         for _, r in ff.iterrows():
@@ -207,14 +230,29 @@ def _html(result: ValidationResult) -> str:
             f"axis gives a flat histogram (|cos| uniform). 'Parallel to the wall': |cos| to the normal &lt; "
             f"{PARALLEL_COS:g} (isotropic: 0.5); 'vertical': |cos| to z &gt; cos 30&deg; (isotropic: "
             f"0.134).</p>",
-            table(["Bed", "Model", "near-wall pellets", "fraction parallel to wall",
-                    "mean |cos| to wall normal", "mean |cos| to z (near wall)", "fraction vertical (near wall)",
-                    "bulk pellets", "mean |cos| to z (bulk)", "fraction vertical (bulk)"],
+            table(["Bed", "Model", "pellets counted", "pellets per cm\u00b3", "near-wall pellets",
+                    "fraction parallel to wall", "mean |cos| to wall normal", "mean |cos| to z (near wall)",
+                    "fraction vertical (near wall)", "bulk pellets", "fraction parallel to wall (bulk)",
+                    "mean |cos| to z (bulk)", "fraction vertical (bulk)"],
                    _orientation_rows(result), table_id="orientation",
-                   caption="Pooled over repeats; isotropic: mean |cos| 0.5."),
+                   caption="Pooled over repeats; isotropic: mean |cos| 0.5. Pellets per cm\u00b3: centres in "
+                           "the bulk slices per packing-space volume there (column less tubes). A measured "
+                           "row appears where a segmented scan of the bed was given (bedscan validate "
+                           "--measured NAME=BED.tif); the paper's beds were measured as phase stacks only."),
             img(result.orientation_png, "Histograms of |cos| (fraction of pellets per bin); DigiCGP solid, "
                                          "DigiPac dashed, isotropic dotted.", "plot-orientation"),
         ]
+        angles = _angle_png(result)
+        if angles is not None:
+            parts.append(img(angles, "Axis angle to the vertical of every counted pellet, share per 10\u00b0 "
+                                     "bin: a measured (segmented) bed as symbols, DigiCGP solid, DigiPac "
+                                     "dashed, isotropic axes dotted.", "plot-axis-angle"))
+    if result.picture_png is not None:
+        parts += ["<h2>3-D picture</h2>",
+                  img(result.picture_png, "One repeat of the first bed in 3-D (bedscan picture): exact pellet "
+                                          "surfaces coloured by the axis angle to the vertical; tubes grey; the "
+                                          "column wall and the pellets in the quarter facing the viewer cut "
+                                          "away.", "plot-3d")]
     if result.plain:
         prow = []
         for pv in result.plain:
@@ -259,6 +297,65 @@ def _html(result: ValidationResult) -> str:
     return "\n".join(parts)
 
 
+def _differences_html(result: ValidationResult) -> list[str]:
+    """The bed-to-bed differences and the leave-one-out table."""
+    import html as h
+
+    parts: list[str] = []
+    if result.differences:
+        rows = [[d["pair"], h.escape(d["what"]), f"{d['measured']:+.3f}", f"{d['paper_digicgp']:+.3f}",
+                 f"{d['ours']:+.4f} &plusmn; {d['ours_se']:.4f}", "yes" if d["shift_ok"] else "no"]
+                for d in result.differences]
+        parts += ["<h2>Bed-to-bed differences</h2>",
+                  table(["Pair", "what differs", "measured", "paper DigiCGP", "ours DigiCGP",
+                         "within 3 % after a common shift"], rows, table_id="differences",
+                        caption="Differences of bulk voidage between beds; ours: difference of the "
+                                "repeat means &plusmn; its standard error. A global parameter that "
+                                "moves every bed alike can meet 3 % on both beds of a pair only if "
+                                "|ours &minus; measured| &le; 0.03 (m<sub>a</sub> + m<sub>b</sub>).")]
+        if result.common_shift is not None:
+            s, worst = result.common_shift
+            parts.append(f"<p class='note'>Best common shift of our DigiCGP: {s:+.4f}, which leaves a "
+                         f"worst bed error of {worst:.2f} % (a calibration that shifts all beds alike "
+                         f"cannot do better).</p>")
+    if result.sensitivity:
+        base = {b.name: b.group("digicgp") for b in result.beds if "digicgp" in b.comparison.sources}
+        rows = []
+        for r in result.sensitivity:
+            g = base.get(r["bed"])
+            diff = "&ndash;" if g is None else f"{r['mean'] - g.bulk_mean:+.4f}"
+            rows.append([r["bed"], h.escape(r["parameter"]), h.escape(str(r["value"])),
+                         pm(r["mean"], r["sd"], r["n"], 4), diff,
+                         f"{percent_error(r['mean'], r['measured']):+.2f}"])
+        parts += ["<h2>Sensitivity to what the paper leaves open</h2>",
+                  table(["Bed", "parameter", "value", "ours DigiCGP", "change from the shipped spec",
+                         "% error"], rows, table_id="sensitivity",
+                        caption="DigiCGP bulk voidage with one spec parameter changed (pellet "
+                                "length for L/D, the tube circle radius), same seeds and window.")]
+    if result.leave_one_out:
+        names = [k for k in result.leave_one_out[0] if k.endswith("_sd") and k != "predicted_sd"
+                 and k != "simulated_sd"]
+        params = [k[:-3] for k in names]
+        rows = []
+        for r in result.leave_one_out:
+            cells = [r["left_out"], f"{r['measured']:.3f}"]
+            cells += [f"{r[q]:.4g} &plusmn; {r[q + '_sd']:.2g}" for q in params]
+            cells += [f"{r['predicted']:.4f} &plusmn; {r['predicted_sd']:.4f}",
+                      f"{r['percent_error']:+.2f}"]
+            sim = r.get("simulated")
+            cells += ["&ndash;" if sim is None else f"{sim:.4f} (n = {r.get('simulated_n')})",
+                      "&ndash;" if sim is None else f"{r['simulated_percent_error']:+.2f}"]
+            rows.append(cells)
+        parts += ["<h2>Leave-one-out calibration</h2>",
+                  table(["Left out", "measured", *[h.escape(q) for q in params],
+                         "predicted (surface)", "% error", "packed at the fit", "% error"], rows,
+                        table_id="leave-one-out",
+                        caption="Each bed predicted by parameters fitted on the other beds only "
+                                "(bedscan calibrate --leave-one-out); &plusmn;: uncertainty from "
+                                "simulation noise.")]
+    return parts
+
+
 def _summary(result: ValidationResult) -> dict[str, Any]:
     def group(g: GroupSummary) -> dict[str, Any]:
         return {"n": g.n, "bulk_voidage": [b.bulk.voidage for b in g.beds], "bulk_mean": g.bulk_mean,
@@ -279,6 +376,8 @@ def _summary(result: ValidationResult) -> dict[str, Any]:
             "percent_error": {a: b.percent_error(a) for a in ALGORITHMS},
             "groups": {g.source: group(g) for g in b.comparison.groups},
             "orientation": {k: v.to_dict() for k, v in b.orientation.items()},
+            "measured_orientation": (result.measured_orientation[b.name].to_dict()
+                                     if b.name in result.measured_orientation else None),
             "targets": [t.to_dict() for t in b.targets],
         }
     plain = {p.name: {"spec": p.spec, "shape": p.shape, "correlations": p.correlations,
@@ -293,6 +392,11 @@ def _summary(result: ValidationResult) -> dict[str, Any]:
                         "bulk_voidage": list(p.bulk)} for p in result.resolution],
             "conclusion": resolution_sentence(result)},
         "targets": [t.to_dict() for t in result.targets],
+        "differences": list(result.differences),
+        "common_shift": None if result.common_shift is None else
+        {"shift": result.common_shift[0], "worst_percent_error": result.common_shift[1]},
+        "leave_one_out": list(result.leave_one_out),
+        "sensitivity": list(result.sensitivity),
         "files": ["validation.html", "table1.csv", "radial.csv", "features.csv", "summary.json"],
     }
 

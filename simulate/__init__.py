@@ -13,7 +13,8 @@ from ._pack import (SETTLING_CRITERION, CheckpointError, Progress, available_cor
                     default_threads, limit_threads, pack)
 from ._shapes import Cylinder, Shape, Sphere, TemplateShape, voxelise
 from ._spec import (
-    ALGORITHMS, BedSpec, ColumnSpec, DigiCGPSpec, LatticeSpec, MotionSpec, ParticleSpec,
+    ALGORITHMS, PROTOCOLS, BedSpec, ColumnSpec, DigiCGPSpec, FrictionSpec, LatticeSpec,
+    MotionSpec, ParticleSpec,
     PourSpec, RunSpec, SettleSpec, SpecError, SpecWarning, TapSpec, TubeSpec, load_spec,
     spec_from_dict, spec_path, spec_to_dict, spec_with,
 )
@@ -23,7 +24,7 @@ __all__ = [
     "available_cores", "limit_threads",
     "load_spec", "spec_path", "spec_from_dict", "spec_to_dict", "spec_with", "SpecError", "SpecWarning",
     "BedSpec", "ColumnSpec", "TubeSpec", "ParticleSpec", "LatticeSpec", "PourSpec",
-    "SettleSpec", "MotionSpec", "DigiCGPSpec", "TapSpec", "RunSpec", "ALGORITHMS",
+    "SettleSpec", "MotionSpec", "DigiCGPSpec", "TapSpec", "RunSpec", "FrictionSpec", "ALGORITHMS", "PROTOCOLS",
     "Shape", "Sphere", "Cylinder", "TemplateShape", "voxelise",
     "run_ensemble", "repeat_seeds", "pack_repeat", "SEED_RULE", "executor", "sweep_points",
     "write_ensemble", "write_repeat_bed", "EnsembleResult", "RepeatResult", "EnsembleError",

@@ -37,6 +37,7 @@ from numba.extending import intrinsic
 
 from ._digitise import (CENTRE_OFFSET, CYLINDER, SPHERE, TEMPLATE, _digitise,  # noqa: F401
                         digitise_rows, quat_matrix, rows_to_offsets)
+from ._friction import FREE, HELD, support_state
 from ._grid import (U1, XPAD, _DEBRUIJN, _DEBRUIJN_INDEX, _grid_get,  # noqa: F401
                     _shift, _word_split, body_free, body_xor)
 from ._jit import JIT_FLAGS, PARALLEL_FLAGS
@@ -45,18 +46,19 @@ from ._jit import JIT_FLAGS, PARALLEL_FLAGS
 ST_ATTEMPTS, ST_TRANS_TESTED, ST_TRANS_ACCEPTED, ST_UP_ACCEPTED = 0, 1, 2, 3
 ST_ROT_TESTED, ST_ROT_ACCEPTED, ST_BLOCKED, ST_GUIDED = 4, 5, 6, 7
 ST_POURED, ST_POUR_FAILED, ST_CAPPED, ST_SWEEPS, ST_UP_REJECTED = 8, 9, 10, 11, 12
-ST_CONTACTS, ST_BATCHES = 13, 14
-N_STATS = 16
+ST_CONTACTS, ST_BATCHES, ST_FRICTION = 13, 14, 15
+ST_TAPS, ST_TAP_LIFTED, ST_TAP_WEDGED = 16, 17, 18
+N_STATS = 20
 STAT_NAMES = (
     "attempts", "translations_tested", "translations_accepted", "upward_moves_accepted",
     "rotations_tested", "rotations_accepted", "translations_blocked", "guided_steps",
     "pellets_poured", "pour_failures", "batches_capped", "sweeps", "upward_moves_rejected",
-    "contact_pairs", "batches", "unused")
+    "contact_pairs", "batches", "friction_holds", "taps", "tap_lifts", "tap_wedged", "unused")
 
 # params vector
 P_H, P_REBOUND, P_ROT, P_THETA, P_THETA_CGP, P_K, P_NDIRS, P_ALGO, P_GUIDED = range(9)
-P_TAP_REBOUND, P_MAX_SWEEPS, P_K_REST, P_ROT_CGP = 9, 10, 11, 12
-N_PARAMS = 13
+P_TAP_REBOUND, P_MAX_SWEEPS, P_K_REST, P_ROT_CGP, P_MU = 9, 10, 11, 12, 13
+N_PARAMS = 14
 
 
 @intrinsic
@@ -67,7 +69,7 @@ def _borrow(typingctx, arr):
     array argument of every call it does not inline, and fails to prune
     those pairs in the large kernels of the hot loop: that was about a
     quarter of the packing time. A borrowed array is only passed down while
-    its owner holds a reference (the arguments of :func:`_sweep_loop`, held
+    its owner holds a reference (the arguments of :func:`_cell_steps`, held
     by :func:`run_sweeps`), and is never returned or stored.
     """
     if not isinstance(arr, types.Array):
@@ -310,15 +312,18 @@ def _store_contacts(p, fv, force, torque, guide, n_guided, stats):
 
 
 @njit(**JIT_FLAGS)
-def _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, rebound, params, dirs,
-             kind, sparams, template, scratch, sbox, qnew, fv, s, stats):
+def _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, held, rebound, params,
+             dirs, kind, sparams, template, scratch, sbox, qnew, fv, s, stats):
     """One step of particle ``p``: a DigiPac random trial move, or a DigiCGP
     guided step (with probability ``params[P_ROT_CGP]`` a rotation about the
     stored torque, then a translation along the stored force). Returns the number of trial moves made (1 or
     2), which is what the settling counter and ``stats`` count as attempts.
+    With friction (``params[P_MU] > 0``) a held pellet neither slides nor
+    rolls (:mod:`simulate._friction`).
     """
     h = params[P_H]
     cgp = params[P_ALGO] > 0.5
+    mu = params[P_MU]
     if cgp and guide[p] > 0:
         stats[ST_GUIDED] += 1
         guide[p] -= 1
@@ -327,9 +332,12 @@ def _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, rebound, p
         tn = math.sqrt(tx * tx + ty * ty + tz * tz)
         if tn > 1e-9 and uniform(s) < params[P_ROT_CGP]:
             moves += 1
-            _try_rotate(grid, rows, rbox, anchor, quat, p, tx / tn, ty / tn, tz / tn,
-                        uniform(s) * params[P_THETA_CGP], kind, sparams, template, h,
-                        scratch, sbox, qnew, stats)
+            angle = uniform(s) * params[P_THETA_CGP]
+            if mu > 0.0 and held[p] >= HELD:
+                stats[ST_FRICTION] += 1
+            else:
+                _try_rotate(grid, rows, rbox, anchor, quat, p, tx / tn, ty / tn, tz / tn,
+                            angle, kind, sparams, template, h, scratch, sbox, qnew, stats)
         fx, fy, fz = force[p, 0], force[p, 1], force[p, 2]
         fm = max(abs(fx), max(abs(fy), abs(fz)))
         if fm <= 1e-12:
@@ -351,27 +359,74 @@ def _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, rebound, p
         stats[ST_ATTEMPTS] += moves
         for k in range(7):
             fv[k] = 0.0
-        if _translate(grid, rows, rbox, anchor, p, ddz, ddy, ddx, rebound, True, fv, s,
-                      stats) == 0:
+        if mu > 0.0 and held[p] >= HELD and ddz <= 0:
+            ddz, ddy, ddx = -1, 0, 0
+            stats[ST_FRICTION] += 1
+        moved = _translate(grid, rows, rbox, anchor, p, ddz, ddy, ddx, rebound, True, fv, s,
+                           stats)
+        if moved == 0:
             _store_contacts(p, fv, force, torque, guide, int(params[P_GUIDED]), stats)
+        if mu > 0.0:
+            _update_hold(grid, rows, rbox, anchor, p, ddz, ddy, ddx, moved, True, mu, held, fv)
         return moves
     stats[ST_ATTEMPTS] += 1
     if uniform(s) < params[P_ROT]:
+        if mu > 0.0 and held[p] >= HELD:
+            stats[ST_FRICTION] += 1
+            return 1
         _random_rotation(grid, rows, rbox, anchor, quat, p, params[P_THETA], kind, sparams,
                          template, h, scratch, sbox, qnew, s, stats)
         return 1
     k = randint(s, int(params[P_NDIRS]))
-    if cgp:
+    dz, dy, dx = dirs[k, 0], dirs[k, 1], dirs[k, 2]
+    if mu > 0.0 and held[p] >= HELD and dz <= 0:
+        dz, dy, dx = -1, 0, 0
+        stats[ST_FRICTION] += 1
+    collect = cgp or (mu > 0.0 and dz == -1 and dy == 0 and dx == 0)
+    if collect:
         for j in range(7):
             fv[j] = 0.0
-    if _translate(grid, rows, rbox, anchor, p, dirs[k, 0], dirs[k, 1], dirs[k, 2], rebound,
-                  cgp, fv, s, stats) == 0 and cgp:
+    moved = _translate(grid, rows, rbox, anchor, p, dz, dy, dx, rebound, collect, fv, s, stats)
+    if moved == 0 and cgp:
         _store_contacts(p, fv, force, torque, guide, int(params[P_GUIDED]), stats)
+    if mu > 0.0:
+        _update_hold(grid, rows, rbox, anchor, p, dz, dy, dx, moved, collect, mu, held, fv)
     return 1
 
 
 @njit(**JIT_FLAGS)
-def run_sweeps(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, active,
+def refresh_hold(grid, rows, rbox, anchor, p, mu, held, fv):
+    """Friction: test pellet ``p``'s straight-down move, collecting its
+    contacts into ``fv`` (overwritten), and store its support state
+    (:func:`simulate._friction.support_state`) in ``held[p]``."""
+    for k in range(7):
+        fv[k] = 0.0
+    if _test_translate(grid, rows[p], rbox[p], anchor[p, 0], anchor[p, 1], anchor[p, 2],
+                       -1, 0, 0, True, fv):
+        held[p] = FREE
+    else:
+        held[p] = support_state(fv[0], fv[1], fv[2], fv[6], mu)
+    return held[p]
+
+
+@njit(**JIT_FLAGS)
+def _update_hold(grid, rows, rbox, anchor, p, dz, dy, dx, moved, collected, mu, held, fv):
+    """Friction bookkeeping after translation attempt ``(dz, dy, dx)`` of
+    pellet ``p`` (``moved`` as :func:`_translate` returns it): an accepted
+    move releases the pellet; a blocked move with a downward component
+    classifies its support (reusing ``fv`` when the move was straight down
+    and its contacts were collected)."""
+    if moved == 1:
+        held[p] = FREE
+    elif moved == 0 and dz < 0:
+        if collected and dy == 0 and dx == 0:
+            held[p] = support_state(fv[0], fv[1], fv[2], fv[6], mu)
+        else:
+            refresh_hold(grid, rows, rbox, anchor, p, mu, held, fv)
+
+
+@njit(**JIT_FLAGS)
+def run_sweeps(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, held, active,
                n_active, check_from, prng, stats, params, dirs, kind, sparams, template,
                max_sweeps, mode, cell, ncz, ncy, serial):
     """Run up to ``max_sweeps`` sweeps (one step per active particle each).
@@ -415,7 +470,7 @@ def run_sweeps(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque
     colour_cells = np.zeros((4, n_cells), np.int64)
     n_colour = np.zeros(4, np.int64)
     out = _sweep_phases(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque,
-                        active, n_active, check_from, prng, stats, params, dirs, kind, sparams,
+                        held, active, n_active, check_from, prng, stats, params, dirs, kind, sparams,
                         template, max_sweeps, mode, cell, ncy, n_cells, scratch, sbox, qnew,
                         fv, cstats, cell_of, order, start, fill, colour_cells, n_colour, serial)
     for c in range(n_cells):
@@ -453,8 +508,8 @@ def _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, 
 
 
 @njit(**PARALLEL_FLAGS)
-def _sweep_phases(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, active,
-                  n_active, check_from, prng, stats, params, dirs, kind, sparams, template,
+def _sweep_phases(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, held,
+                  active, n_active, check_from, prng, stats, params, dirs, kind, sparams, template,
                   max_sweeps, mode, cell, ncy, n_cells, scratch, sbox, qnew, fv, cstats,
                   cell_of, order, start, fill, colour_cells, n_colour, serial):
     """The sweeps of :func:`run_sweeps`: four colour phases each, the cells of
@@ -476,12 +531,12 @@ def _sweep_phases(grid, rows, rbox, anchor, quat, zmin, count, guide, force, tor
                 # the same steps in the same order, without starting threads
                 for i in range(n_colour[k]):
                     _cell_steps(colour_cells[k, i], start, order, grid, rows, rbox, anchor,
-                                quat, zmin, count, guide, force, torque, prng, cstats, params,
+                                quat, zmin, count, guide, force, torque, held, prng, cstats, params,
                                 dirs, kind, sparams, template, scratch, sbox, qnew, fv, rebound)
                 continue
             for i in prange(n_colour[k]):
                 _cell_steps(colour_cells[k, i], start, order, grid, rows, rbox, anchor, quat,
-                            zmin, count, guide, force, torque, prng, cstats, params, dirs, kind,
+                            zmin, count, guide, force, torque, held, prng, cstats, params, dirs, kind,
                             sparams, template, scratch, sbox, qnew, fv, rebound)
         done += 1
         stats[ST_SWEEPS] += 1
@@ -498,7 +553,7 @@ def _sweep_phases(grid, rows, rbox, anchor, quat, zmin, count, guide, force, tor
 
 @njit(**JIT_FLAGS)
 def _cell_steps(c, start, order, grid, rows, rbox, anchor, quat, zmin, count, guide, force,
-                torque, prng, cstats, params, dirs, kind, sparams, template, scratch, sbox, qnew,
+                torque, held, prng, cstats, params, dirs, kind, sparams, template, scratch, sbox, qnew,
                 fv, rebound):
     """One step of every pellet of cell ``c``, on borrowed arrays (see
     :func:`_borrow`): every array here is held by :func:`run_sweeps`."""
@@ -507,13 +562,14 @@ def _cell_steps(c, start, order, grid, rows, rbox, anchor, quat, zmin, count, gu
     zmin, count, guide, force, torque = (_borrow(zmin), _borrow(count), _borrow(guide),
                                          _borrow(force), _borrow(torque))
     start, order, prng, cstats = _borrow(start), _borrow(order), _borrow(prng), _borrow(cstats)
+    held = _borrow(held)
     params, dirs, sparams, template = (_borrow(params), _borrow(dirs), _borrow(sparams),
                                        _borrow(template))
     scratch, sbox, qnew, fv = _borrow(scratch), _borrow(sbox), _borrow(qnew), _borrow(fv)
     st, sc, sb, qn, f = cstats[c], scratch[c], sbox[c], qnew[c], fv[c]
     for j in range(start[c], start[c + 1]):
         p = order[j]
-        moves = _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, rebound,
+        moves = _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, held, rebound,
                          params, dirs, kind, sparams, template, sc, sb, qn, f, prng[p], st)
         if anchor[p, 0] < zmin[p]:
             zmin[p] = anchor[p, 0]

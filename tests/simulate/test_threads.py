@@ -35,11 +35,22 @@ with tempfile.TemporaryDirectory() as tmp:
         S = box_size(spec.particle.make(), spec.voxel_mm)
         y_vox = bed.particles["y_mm"] / spec.voxel_mm
         out[algo + " y_cells"] = int((y_vox.max() - y_vox.min()) // (S + 1))
+    # with contact friction and a tap after every handful
+    rough = spec_from_dict({**json.loads(sys.argv[1]), "friction": {"mu": 0.4},
+                            "pour": {"batch_size": 30, "protocol": "handful-tapped"}})
+    for t in (1, 2, 8):
+        bed = pack(rough, algorithm="digicgp", rng=5, threads=t)
+        path = os.path.join(tmp, f"rough{t}.tif")
+        write_bed(path, bed)
+        with open(path, "rb") as fh:
+            out["beds"][f"rough {t}"] = hashlib.sha256(fh.read()).hexdigest()
 print(json.dumps(out))
 """
 
 
 def test_same_bytes_with_1_2_4_8_threads():
+    """DigiPac and DigiCGP on 1, 2, 4 and 8 threads (and DigiCGP with friction
+    and tapping on 1, 2 and 8): one file, byte for byte."""
     env = dict(os.environ, NUMBA_NUM_THREADS="8")
     res = subprocess.run([sys.executable, "-c", CHILD, json.dumps(BED)], env=env,
                          capture_output=True, text=True, check=True, timeout=600)
@@ -49,7 +60,8 @@ def test_same_bytes_with_1_2_4_8_threads():
         assert out[algo + " y_cells"] >= 4
         hashes = {out["beds"][f"{algo} {t}"] for t in (1, 2, 4, 8)}
         assert len(hashes) == 1, out["beds"]
-    assert out["beds"]["digipac 1"] != out["beds"]["digicgp 1"]
+    assert len({out["beds"][f"rough {t}"] for t in (1, 2, 8)}) == 1, out["beds"]
+    assert len({out["beds"][k] for k in ("digipac 1", "digicgp 1", "rough 1")}) == 3
 
 
 def test_thread_count_is_checked():
