@@ -53,9 +53,7 @@ from scipy import ndimage as ndi
 from scipy.cluster.vq import kmeans2
 from scipy.spatial import cKDTree
 
-from compare import PARTICLE_COLUMNS, SOLID, Bed, BedscanError
-
-from compare import __version__
+from compare import PARTICLE_COLUMNS, SOLID, Bed, BedscanError, __version__
 
 __all__ = ["segment", "SegmentError", "PELLET_COLUMNS", "match_particles", "ParticleMatch",
            "axis_quaternions"]

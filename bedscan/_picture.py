@@ -27,9 +27,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from compare import SOLID, Bed, BedscanError, atomic_path
-
-from compare import __version__
+from compare import SOLID, Bed, BedscanError, __version__, atomic_path
 
 __all__ = ["picture", "picture_png", "write_picture", "pictures_side_by_side", "PictureError",
            "DEFAULT_SIZE"]
@@ -45,6 +43,7 @@ CUTAWAY_DEG = 90.0
 SUPERSAMPLE = 2
 """The picture is drawn at this many times its size and reduced (anti-aliasing)."""
 MIN_RENDER_PX = 600
+"""The shorter side of the drawn (supersampled) picture is at least this many pixels."""
 BAR_BAND = 0.12
 """Share of the picture's height under the scene that holds the colour bar."""
 _AZIMUTH_DEG = -60.0
@@ -207,11 +206,13 @@ def _scalar_bar(lut, title: str):
 
 def _parse_size(size: Any) -> tuple[int, int]:
     if isinstance(size, str):
-        parts = size.lower().split("x")
+        text = size
         try:
-            size = tuple(int(p) for p in parts)
+            size = tuple(int(p) for p in text.lower().split("x"))
         except ValueError:
-            raise PictureError(f"size must be WIDTHxHEIGHT in pixels, got {size!r}") from None
+            size = ()
+        if len(size) != 2:
+            raise PictureError(f"size must be WIDTHxHEIGHT in pixels, got {text!r}")
     try:
         w, h = (int(v) for v in size)
     except (TypeError, ValueError):
@@ -219,10 +220,6 @@ def _parse_size(size: Any) -> tuple[int, int]:
     if not (16 <= w <= 8192 and 16 <= h <= 8192):
         raise PictureError(f"size must be 16..8192 pixels each way, got {w}x{h}")
     return w, h
-
-
-def _camera_azimuth(bed: Bed) -> float:
-    return math.radians(_AZIMUTH_DEG)
 
 
 def _voxel_mesh(bed: Bed, drop=None) -> tuple[np.ndarray, np.ndarray]:
@@ -297,7 +294,7 @@ def picture(bed: Bed, *, cutaway: bool = False, size: Any = DEFAULT_SIZE,
     width, height = _parse_size(size)
     cy, cx = bed.axis_yx_mm
     top = bed.height_mm
-    az = _camera_azimuth(bed)
+    az = math.radians(_AZIMUTH_DEG)
 
     def in_wedge(angle: np.ndarray) -> np.ndarray:
         d = (np.asarray(angle) - az + math.pi) % (2.0 * math.pi) - math.pi

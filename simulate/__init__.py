@@ -1,7 +1,15 @@
 """simulate: DigiPac and DigiCGP packing of pellets on a voxel lattice.
 
->>> from simulate import load_spec, pack                  # doctest: +SKIP
->>> bed = pack(load_spec("data/beds/TA1.toml"), algorithm="digicgp", rng=1)  # doctest: +SKIP
+Pack the shipped TA1 spec, here with a 30 mm column at 8 voxels per dp:
+
+>>> from compare import bulk_voidage
+>>> from simulate import load_spec, pack, spec_path, spec_with
+>>> spec = spec_with(load_spec(spec_path("TA1")), "column.fill_height_mm", 30.0)
+>>> bed = pack(spec_with(spec, "lattice.voxels_per_dp", 8), algorithm="digicgp", rng=1)
+>>> bed.source, len(bed.inserts_mm), bed.spacing_mm
+('digicgp', 3, (1.075, 1.075, 1.075))
+>>> 0.35 < bulk_voidage(bed).voidage < 0.55
+True
 """
 
 from ._ensemble import (SEED_RULE, EnsembleError, EnsembleResult, RepeatResult, executor, pack_repeat,

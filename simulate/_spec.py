@@ -371,8 +371,8 @@ def load_spec(path: str | os.PathLike) -> BedSpec:
 
     Examples
     --------
-    >>> spec = load_spec("data/beds/TA1.toml")      # doctest: +SKIP
-    >>> spec.particle.diameter_mm, len(spec.tubes)  # doctest: +SKIP
+    >>> spec = load_spec(spec_path("TA1"))
+    >>> spec.particle.diameter_mm, len(spec.tubes)
     (8.6, 3)
     """
     path = Path(path)

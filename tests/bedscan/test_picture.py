@@ -74,9 +74,10 @@ def test_voxel_surface_without_table(tmp_path):
 
 def test_bad_size_and_empty_bed(tmp_path):
     bed = _bed([(1, 0, 0)] * 3)
-    with pytest.raises(PictureError, match="size"):
-        picture(bed, size="big")
-    with pytest.raises(PictureError, match="size"):
+    for text in ("big", "12", "800x600x2"):
+        with pytest.raises(PictureError, match=f"^size must be WIDTHxHEIGHT in pixels, got '{text}'$"):
+            picture(bed, size=text)
+    with pytest.raises(PictureError, match="^size must be 16..8192 pixels each way, got 4x4$"):
         picture(bed, size=(4, 4))
     empty = Bed(np.zeros((4, 20, 20), np.uint8), spacing_mm=(1, 1, 1), axis_yx_mm=(10, 10), radius_mm=9,
                 particle_diameter_mm=2)
