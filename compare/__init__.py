@@ -23,8 +23,8 @@ from ._validation import (BedRepeats, BedValidation, PlainValidation, Resolution
                           ValidationError, ValidationResult, validation_from_beds)
 from ._validation_report import write_validation
 from ._version import __version__
-from ._voidage import (BulkVoidage, RadialVoidage, SliceVoidage, bed_metrics, bulk_voidage,
-                       free_surface_mm, radial_voidage, slice_voidage)
+from ._voidage import (PAPER_WINDOW_MM, BulkVoidage, RadialVoidage, SliceVoidage, bed_metrics,
+                       bulk_voidage, free_surface_mm, radial_voidage, slice_voidage)
 from ._writers import to_jsonable, write_csv, write_json, write_text
 
 __all__ = [
@@ -33,7 +33,7 @@ __all__ = [
     "PARTICLE_COLUMNS", "read_bed", "read_bed_header", "write_bed", "write_bed_streaming",
     "atomic_path", "to_jsonable", "write_text", "write_csv", "write_json",
     "SliceVoidage", "BulkVoidage", "RadialVoidage", "slice_voidage", "bulk_voidage",
-    "radial_voidage", "free_surface_mm", "bed_metrics",
+    "radial_voidage", "free_surface_mm", "bed_metrics", "PAPER_WINDOW_MM",
     "RadialFeature", "wall_minimum", "tube_peak", "tube_band_dp",
     "Orientation", "orientation", "ANGLE_EDGES_DEG", "isotropic_angle_hist",
     "Reference", "load_reference", "percent_error", "data_dir", "match_reference",
