@@ -1,6 +1,6 @@
 """simulate: DigiPac and DigiCGP packing of pellets on a voxel lattice.
 
-Pack the shipped TA1 spec, here with a 30 mm column at 8 voxels per dp:
+Pack the shipped TA1 spec, here filled to 30 mm only and at 8 voxels per dp:
 
 >>> from compare import bulk_voidage
 >>> from simulate import load_spec, pack, spec_path, spec_with
