@@ -70,7 +70,8 @@ def test_picture_command(files, tmp_path, capsys):
     assert rc == 0 and "pellet surfaces" in capsys.readouterr().out
     assert cv2.imread(str(out)).shape == (300, 400, 3)
     rc = main(["picture", str(files["predicted"]), "--out", str(tmp_path / "x.png"), "--size", "huge"])
-    assert rc == 2 and "size" in capsys.readouterr().err
+    assert rc == 2
+    assert capsys.readouterr().err == "bedscan picture: error: size must be WIDTHxHEIGHT in pixels, got 'huge'\n"
     assert not (tmp_path / "x.png").exists()
 
 
@@ -83,7 +84,7 @@ def test_compare_report_orientation_and_picture(files, tmp_path, capsys):
     assert rc == 0
     html = (out / "report.html").read_text()
     assert "id='plot-3d'" in html or 'id="plot-3d"' in html
-    assert "plot-orientation" in html and "table" in html
+    assert "plot-orientation" in html and "<table id='orientation'>" in html
     summary = json.loads((out / "summary.json").read_text())
     o_m, o_p = summary["orientation"]["measured"], summary["orientation"]["digicgp"]
     # the same pellets, found from the voxels and read from the table, counted and oriented alike
