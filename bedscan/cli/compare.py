@@ -12,7 +12,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "compare", help="compare predicted beds with a measured bed (tables + HTML report)",
         description="Measure every bed with the one metrics module, group the predicted beds by "
                     "source (digipac, digicgp, ...), average their repeats, and write metrics.csv, "
-                    "errors.csv, radial.csv, axial.csv, summary.json and report.html into --out.")
+                    "errors.csv, radial.csv, axial.csv, summary.json and report.html into --out; "
+                    "beds with a particle table (simulated, or segmented by bedscan segment) are "
+                    "also compared by pellet orientation, and the report draws the measured and "
+                    "the first predicted bed in 3-D.")
     p.add_argument("--measured", required=True, metavar="M.tif", help="the measured (scanned) bed")
     p.add_argument("--predicted", required=True, nargs="+", metavar="P.tif",
                    help="predicted beds; beds of one source are repeats")

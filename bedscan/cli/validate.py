@@ -12,7 +12,6 @@ from ._common import parse_numbers
 PAPER_BEDS = ("TA1", "TA2", "OA1", "OA2")
 PLAIN_BEDS = ("plain_cylinders", "plain_spheres")
 RESOLUTION_BED = "TA1"
-SENSITIVITY_BEDS = ("TA1", "OA1")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -67,7 +66,7 @@ def _spec(name: str):
 
 
 def run(args: argparse.Namespace) -> int:
-    from bedscan.workflows import run_validation
+    from bedscan.workflows import run_validation, sensitivity_cases
     from bedscan.workflows.calibrate import read_leave_one_out
     from compare import write_validation
 
@@ -78,15 +77,7 @@ def run(args: argparse.Namespace) -> int:
     res_bed = None if args.skip_resolution else _spec(RESOLUTION_BED)
     ratios = parse_numbers(args.plain_ratios, "--plain-ratios") if args.plain_ratios else []
     loo = read_leave_one_out(args.calibration) if args.calibration else []
-    sensitivity = []
-    if args.sensitivity:
-        names = {b.name: b for b in beds}
-        for n in SENSITIVITY_BEDS:
-            if n in names:
-                dp = names[n].particle.diameter_mm
-                sensitivity += [(n, "particle.length_mm", round(r * dp, 6)) for r in (1.25, 1.5)]
-                if names[n].tubes:
-                    sensitivity += [(n, "tubes.radial_mm", c) for c in (11.0, 13.0)]
+    sensitivity = sensitivity_cases(beds) if args.sensitivity else []
 
     from compare import BedError, read_bed
 

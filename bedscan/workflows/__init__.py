@@ -7,7 +7,12 @@
 * :func:`compare_report`: compare predicted beds with a measured bed, draw
   them in 3-D and write the report;
 * :func:`run_demo`: scan the sample sections, pack the matching bed, compare,
-  write the report.
+  write the report;
+* :mod:`bedscan.workflows.calibrate`: pack beds over a design of parameter
+  values and fit global parameters to measured beds (leave-one-out too).
+
+:func:`sensitivity_cases` lists the standard sensitivity variants that
+:func:`run_validation` packs beside the paper's beds.
 
 ``import bedscan`` does not import this package; the command line does.
 """
@@ -17,9 +22,10 @@ from .demo import (DEFAULT_OUT, DEMO_REPEATS, DEMO_VOXELS_PER_DP, DemoError, Dem
                    find_samples, run_demo)
 from .regress import (FORMAT, METRICS, BedCheck, Drift, RegressError, RegressResult, bed_regress_metrics,
                       default_folder, regress)
-from .validate import run_validation
+from .validate import SENSITIVITY_BEDS, run_validation, sensitivity_cases
 
-__all__ = ["run_validation", "compare_report", "regress", "RegressResult", "RegressError", "BedCheck", "Drift",
+__all__ = ["run_validation", "sensitivity_cases", "SENSITIVITY_BEDS",
+           "compare_report", "regress", "RegressResult", "RegressError", "BedCheck", "Drift",
            "bed_regress_metrics", "default_folder", "METRICS", "FORMAT",
            "run_demo", "DemoResult", "DemoError", "find_samples", "SampleSet",
            "DEMO_VOXELS_PER_DP", "DEMO_REPEATS", "DEFAULT_OUT"]

@@ -21,7 +21,7 @@ from compare import (PAPER_WINDOW_MM, Bed, BedRepeats, BedscanError, Reference, 
                      ValidationResult, bulk_voidage, load_reference, orientation, validation_from_beds)
 from simulate import ALGORITHMS, BedSpec, executor, pack_repeat, spec_to_dict, spec_with
 
-__all__ = ["run_validation"]
+__all__ = ["run_validation", "sensitivity_cases", "SENSITIVITY_BEDS"]
 
 log = logging.getLogger(__name__)
 
@@ -35,6 +35,40 @@ class _Job:
     algorithm: str
     base_seed: int
     cost: float
+
+
+SENSITIVITY_BEDS = ("TA1", "OA1")
+"""The beds of :func:`sensitivity_cases`."""
+
+
+def sensitivity_cases(beds: Sequence[BedSpec]) -> list[tuple[str, str, Any]]:
+    """The standard sensitivity variants of ``run_validation(..., sensitivity=...)``.
+
+    For each of :data:`SENSITIVITY_BEDS` among ``beds``: pellet length
+    1.25 and 1.5 dp, and, for a bed with tubes, the tubes on circles of 11
+    and 13 mm.
+
+    Examples
+    --------
+    >>> from simulate import load_spec, spec_path
+    >>> for case in sensitivity_cases([load_spec(spec_path(n)) for n in ("TA1", "TA2")]):
+    ...     print(case)
+    ('TA1', 'particle.length_mm', 10.75)
+    ('TA1', 'particle.length_mm', 12.9)
+    ('TA1', 'tubes.radial_mm', 11.0)
+    ('TA1', 'tubes.radial_mm', 13.0)
+    """
+    by_name = {b.name: b for b in beds}
+    cases: list[tuple[str, str, Any]] = []
+    for name in SENSITIVITY_BEDS:
+        spec = by_name.get(name)
+        if spec is None:
+            continue
+        dp = spec.particle.diameter_mm
+        cases += [(name, "particle.length_mm", round(r * dp, 6)) for r in (1.25, 1.5)]
+        if spec.tubes:
+            cases += [(name, "tubes.radial_mm", c) for c in (11.0, 13.0)]
+    return cases
 
 
 def _pack_job(job: _Job) -> tuple[_Key, Bed, float]:
