@@ -261,11 +261,19 @@ def _open_error(path: Path, exc: Exception) -> BedError:
     return BedError(f"{path}: not a readable bed TIFF ({type(exc).__name__}: {exc})")
 
 
-def read_bed_header(path: str | os.PathLike) -> dict[str, Any]:
-    """Read only a bed file's JSON header (geometry, provenance, particles)."""
+def _existing_file(path: str | os.PathLike) -> Path:
+    """``path`` as a Path, after checking that it is a file (a folder is named as one)."""
     path = Path(path)
+    if path.is_dir():
+        raise BedError(f"{path}: is a folder, expected a bed file")
     if not path.is_file():
         raise BedError(f"{path}: no such file")
+    return path
+
+
+def read_bed_header(path: str | os.PathLike) -> dict[str, Any]:
+    """Read only a bed file's JSON header (geometry, provenance, particles)."""
+    path = _existing_file(path)
     try:
         with tifffile.TiffFile(path) as tif:
             return _parse_header(path, tif)
@@ -309,9 +317,7 @@ def read_bed(path: str | os.PathLike, *, mmap: bool = False) -> Bed:
         If the file is missing, not a TIFF, or its metadata or voxels are
         invalid; the message names the file.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise BedError(f"{path}: no such file")
+    path = _existing_file(path)
     try:
         with tifffile.TiffFile(path) as tif:
             header = _parse_header(path, tif)

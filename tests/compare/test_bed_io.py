@@ -106,6 +106,9 @@ def test_unreadable_files_name_the_file(tmp_path):
     missing = tmp_path / "nope.tif"
     with pytest.raises(BedError, match="nope.tif: no such file"):
         read_bed(missing)
+    for read in (read_bed, read_bed_header):
+        with pytest.raises(BedError, match=f"^{tmp_path}: is a folder, expected a bed file$"):
+            read(tmp_path)
     text = tmp_path / "text.tif"
     text.write_text("not a tiff")
     with pytest.raises(BedError, match="text.tif: not a readable bed TIFF"):
