@@ -104,8 +104,7 @@ def corpus(tmp_path_factory) -> dict[str, dict]:
 @pytest.mark.parametrize("case", ALL_CASES, ids=[c.id for c in ALL_CASES])
 def test_bad_input(case: Case, corpus: dict[str, dict]) -> None:
     result = corpus.get(case.id, {"runs": []})
-    if not result["runs"]:
-        pytest.skip(f"none of the commands of this case ({case.commands}) is in the CLI yet")
+    assert result["runs"], f"none of the commands of this case ({case.commands}) is a bedscan command"
     setup = result["setup"]
     for run in result["runs"]:
         err, command = run["stderr_text"], run["argv"][0]

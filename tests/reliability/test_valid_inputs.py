@@ -17,12 +17,11 @@ import pytest
 import tifffile
 from PIL import Image
 
-from bedscan.cli import COMMANDS, main
+from bedscan.cli import main
 from compare import read_bed, slice_voidage
 
 from .corpus import SCAN_OPTIONS, good_sections, section_truth
 
-pytestmark = pytest.mark.skipif("scan" not in COMMANDS, reason="bedscan scan is not in the CLI yet")
 
 
 def _rgb(data: bytes) -> np.ndarray:
