@@ -96,7 +96,7 @@ def test_local_processes_give_the_same_beds(spec, serial):
 
 
 def test_dask_local_cluster_gives_the_same_beds(spec, serial):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # a dependency (dask[distributed]): never skipped
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
                                   protocol="tcp", host="127.0.0.1",
                                   dashboard_address=None) as cluster:
@@ -163,7 +163,7 @@ def test_sweep_cli(tmp_path, capsys):
 
 
 def test_simulate_cli_scheduler_writes_the_same_beds(tmp_path, capsys):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # a dependency (dask[distributed]): never skipped
     spec_path = tmp_path / "tiny.toml"
     spec_path.write_text(
         'name = "tiny"\n[column]\ndiameter_mm = 20\nfill_height_mm = 8\n'
