@@ -15,7 +15,6 @@ Files written into the QA folder (each atomically):
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -23,7 +22,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from compare import INSERT, OUTSIDE, Bed, atomic_path
+from compare import INSERT, OUTSIDE, Bed, atomic_path, write_json
 
 __all__ = ["write_segment_qa", "MONTAGE_SLICES", "LOW_IOU"]
 
@@ -113,6 +112,5 @@ def write_segment_qa(qa_dir: str | Path, bed: Bed) -> Path:
         "segmentation": seg,
         "files": ["pellets.csv", "labels_montage.png", "qa.json"],
     }
-    with atomic_path(qa_dir / "qa.json", suffix=".json") as tmp:
-        tmp.write_text(json.dumps(summary, indent=1, sort_keys=True, allow_nan=False))
+    write_json(qa_dir / "qa.json", summary)
     return qa_dir

@@ -226,6 +226,18 @@ def test_reproducible_with_qa_folder(packed, segmented, tmp_path):
     assert img.shape == (512, 1280, 3) and len(np.unique(img.reshape(-1, 3), axis=0)) > 20
 
 
+def test_qa_summary_is_strict_json_when_a_value_is_nan(segmented, tmp_path):
+    import json
+
+    from bedscan import write_segment_qa
+
+    prov = dict(segmented.provenance)
+    prov["segmentation"] = {**prov.get("segmentation", {}), "extra": np.float32("nan"), "n": np.int64(3)}
+    write_segment_qa(tmp_path, segmented.replace(provenance=prov))
+    qa = json.loads((tmp_path / "qa.json").read_text())
+    assert qa["segmentation"]["extra"] is None and qa["segmentation"]["n"] == 3
+
+
 def test_shipped_sphere_sample_pellet_by_pellet():
     """data/samples/tiny_bed.tif (spheres placed by its own script, labelled there): every sphere
     found once, as the same voxels."""
