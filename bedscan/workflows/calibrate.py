@@ -52,7 +52,7 @@ import numpy as np
 import pandas as pd
 
 from compare import (PAPER_WINDOW_MM, BedscanError, atomic_path, bulk_voidage, load_reference,
-                     radial_voidage, read_bed)
+                     radial_voidage, read_bed, write_json)
 from simulate import (BedSpec, executor, load_spec, pack, repeat_seeds, spec_to_dict,
                       spec_with)
 
@@ -559,8 +559,7 @@ def write_calibration(result: CalibrationResult, out_dir: str | os.PathLike) -> 
            else result.leave_one_out.to_dict(orient="records"),
            "provenance": result.provenance}
     files = {"calibration": out / "calibration.json", "evaluations": out / "evaluations.csv"}
-    with atomic_path(files["calibration"], suffix=".json") as tmp:
-        Path(tmp).write_text(json.dumps(doc, indent=1, sort_keys=True, default=float) + "\n")
+    write_json(files["calibration"], doc)
     ev = result.evaluations.drop(columns=["radial"], errors="ignore")
     with atomic_path(files["evaluations"], suffix=".csv") as tmp:
         ev.to_csv(tmp, index=False, float_format="%.6f")
