@@ -96,11 +96,15 @@ def _walk(grid, shape, rows, rbox, anchor, mu, algorithm, sweeps=1500, seed=7):
     from simulate._pack import _directions
     one = np.zeros(1, np.int64)
     stats = np.zeros(K.N_STATS, np.int64)
-    rng = np.array([seed, 2, 3, 4], np.uint64)
+    prng = np.array([[seed, 2, 3, 4]], np.uint64)      # the pellet's own random stream
     quat = np.array([[1.0, 0.0, 0.0, 0.0]])
+    S = rows.shape[1]
+    cell = S + 1                                        # the sweep's cells, as pack makes them
+    ncz, ncy = (grid.shape[0] + 2 * S) // cell + 1, (grid.shape[1] + 2 * S) // cell + 1
     K.run_sweeps(grid, rows, rbox, anchor, quat, anchor[:, 0].copy(), one.copy(), one.copy(),
-                 np.zeros((1, 3)), np.zeros((1, 3)), one.copy(), one.copy(), 1, 0, rng, stats,
-                 p, _directions(), shape.kind, shape.params(), shape.template(), sweeps, 0)
+                 np.zeros((1, 3)), np.zeros((1, 3)), one.copy(), one.copy(), 1, 0, prng, stats,
+                 p, _directions(), shape.kind, shape.params(), shape.template(), sweeps, 0,
+                 cell, ncz, ncy, True)
     return stats
 
 
@@ -197,15 +201,16 @@ SMALL = {"column": {"diameter_mm": 24.0, "fill_height_mm": 10.0},
 
 
 @pytest.mark.parametrize("algorithm, agitation, digest", [
-    ("digipac", 0, "9a47eaec130ecee0"),
-    ("digicgp", 20, "14f173ab56cbe59a"),
+    ("digipac", 0, "ccf064885ac05fb3"),
+    ("digicgp", 20, "85fad39e8a5d0175"),
 ])
 def test_mu_zero_poured_gives_the_frictionless_engine_bed(algorithm, agitation, digest):
     # digests of phase, labels and particle table made by the engine before
-    # friction and tapping existed (same spec, seed 3; commit e49746b). A change
-    # of the frictionless engine itself (its random streams, its sweep order)
-    # changes them: take the new digests from that engine with friction absent,
-    # never from this branch's output
+    # friction and tapping existed (same spec, seed 3): the engine with a random
+    # stream per pellet and colour-phase sweeps, run with friction absent (its
+    # commit before the merge with friction and tapping), not this branch's
+    # output. A change of the frictionless engine itself (its random streams,
+    # its sweep order) changes them.
     spec = spec_from_dict({**SMALL, "tap": {"sweeps": agitation, "taps": 6},
                            "friction": {"mu": 0.0}, "pour": {"protocol": "poured"}})
     assert _hash(pack(spec, algorithm=algorithm, rng=3)) == digest
