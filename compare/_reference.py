@@ -7,6 +7,7 @@ variable ``BEDSCAN_DATA``.
 
 from __future__ import annotations
 
+import importlib.resources
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,13 +21,27 @@ __all__ = ["Reference", "load_reference", "percent_error", "data_dir"]
 
 
 def data_dir() -> Path:
-    """The project's ``data/`` folder (``$BEDSCAN_DATA`` overrides)."""
+    """bedscan's data folder: bed specs, reference tables, samples.
+
+    ``$BEDSCAN_DATA`` when set; else the installed package ``bedscan_data``
+    (the repository's ``data/``, shipped in the wheel), found with
+    :mod:`importlib.resources`; else, in a source tree whose install predates
+    that package, the ``data/`` folder beside the packages.
+    """
     env = os.environ.get("BEDSCAN_DATA")
-    path = Path(env) if env else Path(__file__).resolve().parent.parent / "data"
-    if not path.is_dir():
+    if env:
+        path = Path(env)
+        if not path.is_dir():
+            raise BedscanError(f"{path}: BEDSCAN_DATA names no folder")
+        return path
+    try:
+        path = Path(str(importlib.resources.files("bedscan_data")))
+    except ModuleNotFoundError:
+        path = Path(__file__).resolve().parent.parent / "data"
+    if not (path / "beds").is_dir():
         raise BedscanError(
-            f"{path}: bedscan data folder not found (install from a source checkout "
-            "with 'pip install -e .', or set BEDSCAN_DATA)")
+            f"{path}: bedscan data folder not found or incomplete (no beds/); reinstall "
+            "bedscan, or set BEDSCAN_DATA to a copy of the repository's data/ folder")
     return path
 
 
