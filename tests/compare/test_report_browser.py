@@ -7,7 +7,7 @@ tables' row counts) into a ``<pre id="browser-check">`` element; Chromium's
 script.
 
 Chromium is required: where it is missing this test fails and says so
-(install Debian's ``chromium`` package, as ``.ci/run`` does).
+(install Debian's ``chromium`` package, as ``tools/test.sh`` does).
 """
 
 import html
@@ -52,7 +52,7 @@ def chromium() -> str:
             return path
     pytest.fail("headless Chromium is required for the report browser check but was not found "
                 "(looked for chromium, chromium-browser, /usr/bin/chromium); install Debian's "
-                "'chromium' package (apt-get install -y chromium), as .ci/run does")
+                "'chromium' package (apt-get install -y chromium), as tools/test.sh does")
 
 
 def browser_view(page: Path, tmp_path: Path) -> dict:

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# The whole test set-up and run on a fresh Debian machine, from the repository:
+#   1. Debian's packages the suite needs, where missing: python3-venv (to make
+#      the virtual environment) and chromium (the report's browser test);
+#      installed with apt-get, through sudo when not root;
+#   2. the virtual environment .venv (made if missing) with bedscan and its
+#      test extras installed in it (editable);
+#   3. the suite: .venv/bin/python -m pytest, with this script's arguments
+#      (e.g. tools/test.sh -x -q tests/compare).
+# Exits with pytest's status; 1 before the suite when a step cannot be done.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+missing=()
+python3 -c "import ensurepip, venv" 2>/dev/null || missing+=(python3-venv)
+command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 \
+  || [ -x /usr/bin/chromium ] || missing+=(chromium)
+if [ ${#missing[@]} -gt 0 ]; then
+  if ! command -v apt-get >/dev/null 2>&1; then
+    echo "tools/test.sh: ${missing[*]} missing and apt-get not found: install them first" >&2
+    exit 1
+  fi
+  sudo=()
+  if [ "$(id -u)" -ne 0 ]; then
+    command -v sudo >/dev/null 2>&1 || {
+      echo "tools/test.sh: ${missing[*]} missing; installing needs root or sudo" >&2; exit 1; }
+    sudo=(sudo)
+  fi
+  echo "tools/test.sh: installing ${missing[*]} (apt-get)" >&2
+  "${sudo[@]}" apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -qq --no-install-recommends \
+    "${missing[@]}" >/dev/null
+fi
+
+[ -x .venv/bin/python ] || python3 -m venv .venv
+.venv/bin/pip install -q -e ".[test]"
+exec .venv/bin/python -m pytest "$@"
