@@ -1,10 +1,13 @@
-"""Interrupted runs: a SIGKILL in the middle of writing a bed loses nothing.
+"""Interrupted runs: a signal in the middle of writing a bed loses nothing.
 
-A child process writes a ~200 MB bed over an existing good bed file; the
-test kills it (SIGKILL, no clean-up possible) while the temporary file is
-being filled, then checks that the destination still holds the previous
-bytes, still reads as a bed, and that nothing but the hidden temporary file
-was added to the folder.
+A child process writes a bed over an existing good bed file; it announces
+when it is inside the write (half the image data in the temporary file, see
+``tests/interrupt_points.py``) and waits there, and only then does the test
+signal it: SIGKILL (no clean-up possible) or SIGINT (Ctrl-C). The test then
+checks that the destination still holds the previous bytes and still reads
+as a bed, and that nothing but the hidden temporary file (SIGKILL) or
+nothing at all (SIGINT) was added to the folder. No polling, no timer: the
+signal lands inside the write on any machine, however loaded.
 """
 
 from __future__ import annotations
@@ -14,15 +17,15 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from compare import Bed, read_bed, write_bed
+from tests.interrupt_points import INSIDE_TIFF_WRITE, after_checkpoints, start_held
 
-SHAPE = (200, 1000, 1000)  # 200 MB of uint8
+SHAPE = (40, 500, 500)  # 10 MB of uint8
 
 CHILD = textwrap.dedent("""
     import sys
@@ -31,7 +34,7 @@ CHILD = textwrap.dedent("""
     from compare import write_bed_streaming
     path, writer = sys.argv[1], sys.argv[2]
     shape = {shape}
-    fields = dict(spacing_mm=(1.0, 0.1, 0.1), axis_yx_mm=(50.0, 50.0), radius_mm=50.0,
+    fields = dict(spacing_mm=(1.0, 0.1, 0.1), axis_yx_mm=(25.0, 25.0), radius_mm=25.0,
                   particle_diameter_mm=8.6, source="synthetic", provenance={{"run": "killed"}})
     if writer == "write_bed":
         phase = np.ones(shape, np.uint8)
@@ -42,8 +45,24 @@ CHILD = textwrap.dedent("""
 """).format(shape=SHAPE)
 
 
-def _temp_files(folder: Path, name: str) -> list[Path]:
-    return sorted(p for p in folder.iterdir() if p.name.startswith(f".{name}."))
+def _inside_write(path: Path, writer: str) -> tuple[subprocess.Popen, str]:
+    return start_held(INSIDE_TIFF_WRITE, CHILD, [path, writer], stdout=subprocess.PIPE,
+                      stderr=subprocess.PIPE)
+
+
+def _signal(child: subprocess.Popen, announced: str, sig: int) -> bytes:
+    try:
+        if announced:
+            os.kill(child.pid, sig)
+        _, err = child.communicate(timeout=120)
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.communicate()
+    assert announced.startswith("inside the write"), (
+        f"the writer ended ({child.returncode}) before it was inside the write: "
+        f"{err.decode(errors='replace')[-2000:]}")
+    return err
 
 
 @pytest.mark.parametrize("writer", ["write_bed", "write_bed_streaming"])
@@ -54,26 +73,13 @@ def test_sigkill_during_write_keeps_previous_bed(tmp_path, writer):
     path = write_bed(tmp_path / "bed.tif", good)
     before = path.read_bytes()
     full_size = SHAPE[0] * SHAPE[1] * SHAPE[2]
-    child = subprocess.Popen([sys.executable, "-c", CHILD, str(path), writer],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    size_at_kill = None
-    try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and child.poll() is None:
-            temps = _temp_files(tmp_path, path.name)
-            size = temps[0].stat().st_size if temps else 0
-            if size > 0:  # the temporary file is being filled: kill now
-                os.kill(child.pid, signal.SIGKILL)
-                size_at_kill = size
-                break
-            time.sleep(0.0005)
-    finally:
-        if child.poll() is None and size_at_kill is None:
-            child.kill()
-        child.communicate(timeout=60)
-    assert size_at_kill is not None, "the writer finished (or failed) before it could be killed"
+    child, announced = _inside_write(path, writer)
+    temps = sorted(p for p in tmp_path.iterdir() if p != path)
+    size_at_kill = temps[0].stat().st_size if len(temps) == 1 else None
+    _signal(child, announced, signal.SIGKILL)
     assert child.returncode == -signal.SIGKILL
-    assert size_at_kill < full_size, "killed only after the data was complete"
+    # killed while the temporary file held part of the data
+    assert size_at_kill is not None and 0 < size_at_kill < full_size, (temps, size_at_kill)
     # the destination is the previous bed, byte for byte, and still reads
     assert path.read_bytes() == before
     back = read_bed(path)
@@ -82,7 +88,7 @@ def test_sigkill_during_write_keeps_previous_bed(tmp_path, writer):
     # the only other thing in the folder is the hidden, partial temporary file
     others = [p for p in tmp_path.iterdir() if p != path]
     assert len(others) == 1 and others[0].name.startswith(".bed.tif.")
-    assert others[0].stat().st_size < full_size + 10_000
+    assert others[0].stat().st_size == size_at_kill
 
 
 @pytest.mark.parametrize("writer", ["write_bed", "write_bed_streaming"])
@@ -92,29 +98,22 @@ def test_ctrl_c_during_write_keeps_previous_bed_and_cleans_up(tmp_path, writer):
                                                axis_yx_mm=(4, 4), radius_mm=4,
                                                particle_diameter_mm=1))
     before = path.read_bytes()
-    child = subprocess.Popen([sys.executable, "-c", CHILD, str(path), writer],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    interrupted = False
-    try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and child.poll() is None:
-            temps = _temp_files(tmp_path, path.name)
-            if temps and temps[0].stat().st_size > 0:
-                os.kill(child.pid, signal.SIGINT)
-                interrupted = True
-                break
-            time.sleep(0.0005)
-    finally:
-        if child.poll() is None and not interrupted:
-            child.kill()
-        _, err = child.communicate(timeout=60)
-    assert interrupted, "the writer finished (or failed) before it could be interrupted"
+    child, announced = _inside_write(path, writer)
+    partial = [p.name for p in tmp_path.iterdir() if p != path]
+    err = _signal(child, announced, signal.SIGINT)
+    assert len(partial) == 1 and partial[0].startswith(".bed.tif."), partial
     assert child.returncode != 0, err.decode(errors="replace")
+    assert b"KeyboardInterrupt" in err
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["bed.tif"], "temporary file left behind"
 
 
 ROOT = Path(__file__).resolve().parents[2]
+
+
+RUN_CLI = ("import runpy, sys\n"
+           "sys.argv = ['bedscan', *sys.argv[1:]]\n"
+           "runpy.run_module('bedscan', run_name='__main__', alter_sys=True)\n")
 
 
 def _simulate(spec: Path, out: Path, *options: str, verbose: bool = False) -> list[str]:
@@ -141,27 +140,22 @@ def test_sigkill_simulation_then_resume_gives_the_identical_bed(tmp_path):
     reference = tmp_path / "reference.tif"
     subprocess.run(_simulate(spec_path, reference), check=True, cwd=ROOT,
                    capture_output=True, timeout=300)
-    # the same run, killed once it has written a checkpoint
+    # the same run, held once it has written its third checkpoint, then killed
     out = tmp_path / "run.tif"
     checkpoint = Path(f"{out}.ckpt.npz")
-    child = subprocess.Popen(_simulate(spec_path, out, "--checkpoint-every", "0.1"),
-                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    killed = False
+    child, announced = start_held(after_checkpoints(3), RUN_CLI,
+                                  _simulate(spec_path, out, "--checkpoint-every", "0")[3:],
+                                  cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
-        deadline = time.monotonic() + 300
-        while time.monotonic() < deadline and child.poll() is None:
-            if checkpoint.exists():
-                time.sleep(0.2)  # let it get further than the first checkpoint
-                if child.poll() is None:
-                    os.kill(child.pid, signal.SIGKILL)
-                    killed = True
-                break
-            time.sleep(0.01)
+        if announced:
+            os.kill(child.pid, signal.SIGKILL)
+        _, err = child.communicate(timeout=120)
     finally:
-        if child.poll() is None and not killed:
+        if child.poll() is None:
             child.kill()
-        child.communicate(timeout=60)
-    assert killed, "the simulation finished before it could be killed"
+            child.communicate()
+    assert announced == "checkpoint 3 written", (
+        f"the simulation ended ({child.returncode}) before its third checkpoint: {err[-2000:]!r}")
     assert child.returncode == -signal.SIGKILL
     assert not out.exists(), "a killed run left an output"
     assert checkpoint.exists()

@@ -5,7 +5,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +14,7 @@ import pytest
 from bedscan._cli import main
 from compare import read_bed, write_bed
 from simulate import CheckpointError, pack, spec_from_dict
+from tests.interrupt_points import after_checkpoints, start_held
 
 SPEC = {"name": "ckpt", "column": {"diameter_mm": 30.0, "fill_height_mm": 16.0},
         "particle": {"shape": "cylinder", "diameter_mm": 4.0},
@@ -42,32 +42,23 @@ def test_sigkill_then_resume_gives_the_uninterrupted_bed(tmp_path):
     reference = pack(spec, rng=7)                       # also compiles / loads the kernels
     ck = tmp_path / "run.ckpt.npz"
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
-    log = tmp_path / "child.log"
-    with open(log, "w") as fh:
-        child = subprocess.Popen([sys.executable, "-c", CHILD, json.dumps(SPEC), str(ck)],
-                                 env=env, stdout=fh, stderr=subprocess.STDOUT)
+    # the child waits once its third checkpoint is in place; only then is it killed
+    child, announced = start_held(after_checkpoints(3), CHILD, [json.dumps(SPEC), ck], env=env,
+                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
-        deadline = time.monotonic() + 60
-        batch = 0
-        while time.monotonic() < deadline and child.poll() is None:
-            if ck.exists():
-                try:
-                    with np.load(ck) as data:
-                        batch = int(data["ctrl"][5])
-                except (OSError, ValueError, KeyError):
-                    batch = 0
-                if batch >= 3:
-                    break
-            time.sleep(0.02)
-        child.send_signal(signal.SIGKILL)
-        child.wait(10)
+        if announced:
+            child.send_signal(signal.SIGKILL)
+        out, _ = child.communicate(timeout=120)
     finally:
         if child.poll() is None:
             child.kill()
-    assert child.returncode == -signal.SIGKILL, log.read_text()
-    assert ck.exists() and batch >= 3
+            child.communicate()
+    assert announced == "checkpoint 3 written", out.decode(errors="replace")[-2000:]
+    assert child.returncode == -signal.SIGKILL
+    assert ck.exists()
     with np.load(ck) as data:
         n_at_kill = int(data["ctrl"][0])
+        assert int(data["ctrl"][5]) >= 1                 # a batch was poured before the kill
     assert 0 < n_at_kill < len(reference.particles)      # killed mid-run
     resumed = pack(spec, rng=7, checkpoint=ck, resume=True)
     _same(resumed, reference)
