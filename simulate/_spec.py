@@ -470,6 +470,9 @@ def _validated(spec: BedSpec) -> BedSpec:
         shape = par.make()
     except ValueError as exc:  # SpecError and the shape files' errors are ValueErrors
         raise SpecError(f"{w}: particle: {exc}") from None
+    from ._fit import check_fit
+
+    check_fit(spec, shape)
     h = spec.voxel_mm
     S = int(math.ceil(2.0 * shape.bounding_radius_mm / h)) + 4
     if S > 62:
