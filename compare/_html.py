@@ -153,10 +153,10 @@ def _table1_html(c: Comparison, ref_row: pd.Series | None, bed_name: str | None)
 
     def err(src: str) -> str:
         g = groups.get(src)
-        return f"{g.errors.bulk_percent_error:.2f}" if g else "&ndash;"
+        return _f(g.errors.bulk_percent_error, 2) if g else "&ndash;"
 
     ours = [f"{html.escape(bed_name or m.label)} (this comparison)", f"{dp:g}", f"{dt:g}", f"{dt / dp:.1f}",
-            f"{m.bulk.voidage:.3f}", pred("digipac"), pred("digicgp")]
+            _f(m.bulk.voidage, 3), pred("digipac"), pred("digicgp")]
     ours += [pred(g.source) for g in extra]
     ours += [err("digicgp"), err("digipac"), str(len(tubes)), tube_mm]
     rows = [ours]
@@ -403,7 +403,7 @@ def write_report(comparison: Comparison, out_dir: str | os.PathLike, *,
         bed_name = str(reference)
     ref_row = ref.bed(bed_name) if (ref is not None and bed_name is not None) else None
     paper = _paper_features(ref, bed_name)
-    notes = [f"Geometry: {w}." for w in comparison.warnings] + list(notes) + ([auto_note] if auto_note else [])
+    notes = [f"{w}." for w in comparison.warnings] + list(notes) + ([auto_note] if auto_note else [])
 
     figures = {
         "radial": plot_radial(comparison, paper_features=paper),

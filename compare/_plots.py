@@ -147,17 +147,18 @@ def plot_axial(comparison: Comparison, *, title: str | None = None) -> bytes:
         fig = _figure(7.0, 3.9)
         ax = fig.add_subplot()
         m = comparison.measured
-        lo, hi = m.bulk.z_range_mm
-        ax.axvspan(lo, hi, color="0.93", zorder=0, linewidth=0)
-        ax.text(0.5 * (lo + hi), 0.985, "measured bulk slices", ha="center", va="top",
-                transform=ax.get_xaxis_transform(), fontsize=9, color="0.35")
+        if m.bulk.available:
+            lo, hi = m.bulk.z_range_mm
+            ax.axvspan(lo, hi, color="0.93", zorder=0, linewidth=0)
+            ax.text(0.5 * (lo + hi), 0.985, "measured bulk slices", ha="center", va="top",
+                    transform=ax.get_xaxis_transform(), fontsize=9, color="0.35")
         for i, g in enumerate(comparison.groups):
             st = _style(g.source, i)
-            label = f"{st.pop('label')} (n={g.n}, bulk {g.bulk_mean:.3f})"
+            label = f"{st.pop('label')} (n={g.n}, bulk {_bulk_text(g.bulk_mean)})"
             _band(ax, g.axial_z_mm, g.axial_mean, g.axial_sd, st["color"])
             ax.plot(g.axial_z_mm, g.axial_mean, linewidth=1.4, label=label, **st)
         st = dict(SERIES_STYLES["measured"])
-        st["label"] = f"measured (bulk {m.bulk.voidage:.3f})"
+        st["label"] = f"measured (bulk {_bulk_text(m.bulk.voidage)})"
         ax.plot(m.slices.z_mm, m.slices.voidage, markersize=4.0, markeredgewidth=1.0, zorder=5, **st)
         ax.set_ylim(0, 1.02)
         ax.set_xlabel("height z (mm)")
@@ -188,9 +189,24 @@ def _nice_length(span_mm: float) -> float:
     return float(10 ** math.ceil(math.log10(target)))
 
 
+def _bulk_text(voidage: float) -> str:
+    return f"{voidage:.3f}" if math.isfinite(voidage) else "unavailable"
+
+
+def _panel_slices(summary: BedSummary) -> np.ndarray:
+    """The slices a panel may show: the bulk slices, or for a stack too short to have any,
+    every slice below the surface (every slice if none lies below it)."""
+    if summary.bulk.available:
+        return np.asarray(summary.bulk.slices)
+    z = np.asarray(summary.bed.z_mm)
+    below = np.flatnonzero(z < summary.bulk.surface_mm)
+    return below if below.size else np.arange(len(z))
+
+
 def slice_near(summary: BedSummary, z_mm: float) -> int:
-    """Index of the bulk slice of ``summary``'s bed whose centre is nearest ``z_mm``."""
-    bulk = np.asarray(summary.bulk.slices)
+    """Index of the bulk slice of ``summary``'s bed whose centre is nearest ``z_mm``
+    (for a stack without bulk slices, of the slices below its surface)."""
+    bulk = _panel_slices(summary)
     return int(bulk[np.argmin(np.abs(np.asarray(summary.bed.z_mm)[bulk] - z_mm))])
 
 
@@ -214,7 +230,8 @@ def plot_slices(comparison: Comparison, *, title: str | None = None) -> bytes:
         fig.subplots_adjust(left=0.02, right=0.98, bottom=0.12, top=0.86, wspace=0.06)
         axes = fig.subplots(1, n, squeeze=False)[0]
         m = comparison.measured
-        z_at = float(m.bed.z_mm[int(m.bulk.slices[len(m.bulk.slices) // 2])])
+        shown = _panel_slices(m)
+        z_at = float(m.bed.z_mm[int(shown[len(shown) // 2])])
         for ax, (name, s) in zip(axes, beds):
             bed = s.bed
             k = slice_near(s, z_at)

@@ -235,7 +235,7 @@ def summarize_bed(bed: Bed, *, label: str = "", n_rings: int = 50,
     if not isinstance(bed, Bed):
         raise TypeError(f"expected a Bed, got {type(bed).__name__}")
     try:
-        bulk = bulk_voidage(bed)
+        bulk = bulk_voidage(bed, empty="report")
         radial = radial_voidage(bed, n_rings, slices=radial_slices)
     except BedscanError as exc:
         raise CompareError(f"{label or bed.source}: {exc}") from None
@@ -584,8 +584,10 @@ def compare_beds(measured: Bed, predicted: Sequence[Bed], *, n_rings: int = 50,
     Raises
     ------
     CompareError
-        If there is no predicted bed, the labels do not match, or a bed has
-        no bulk slices; the message names the bed.
+        If there is no predicted bed or the labels do not match. A bed too
+        short for bulk slices is compared on its slices and its radial
+        profile (over every slice below its surface); its bulk values and
+        errors are NaN and :attr:`Comparison.warnings` says why.
 
     Examples
     --------
@@ -633,6 +635,9 @@ def compare_beds(measured: Bed, predicted: Sequence[Bed], *, n_rings: int = 50,
         "radial_grid": "measured bed's rings; predicted profiles interpolated in wall distance "
                        "(dp) where geometries differ",
     }
-    warnings = tuple(w for s in summaries for w in _geometry_warnings(m, s))
+    warnings = tuple([*(f"{s.label}: bulk voidage unavailable ({s.bulk.unavailable}); radial "
+                        f"profile over every slice below the surface" for s in (m, *summaries)
+                        if not s.bulk.available),
+                      *(w for s in summaries for w in _geometry_warnings(m, s))])
     return Comparison(measured=m, groups=groups, wall_distance_dp=grid, n_rings=int(n_rings),
                       radial_slices=radial_slices, parameters=parameters, warnings=warnings)

@@ -159,6 +159,10 @@ class BulkVoidage(_Result):
         How ``H`` was found (``"detected"``, ``"stack top"``, ``"given"``).
     bottom_excluded_mm, top_excluded_mm : float
         Lengths excluded at the bottom and below ``H`` (mm).
+    unavailable : str
+        Empty when the value exists; else why not (a stack shorter than the
+        exclusions: no bulk slices), with ``voidage`` and ``std`` NaN and no
+        slices (``bulk_voidage(..., empty="report")``).
     """
 
     voidage: float
@@ -170,6 +174,12 @@ class BulkVoidage(_Result):
     surface_rule: str
     bottom_excluded_mm: float
     top_excluded_mm: float
+    unavailable: str = ""
+
+    @property
+    def available(self) -> bool:
+        """Whether the bed has bulk slices (and so a bulk voidage)."""
+        return not self.unavailable
 
 
 def free_surface_mm(bed: Bed, solid_fraction: np.ndarray | None = None) -> tuple[float, str]:
@@ -199,7 +209,8 @@ def free_surface_mm(bed: Bed, solid_fraction: np.ndarray | None = None) -> tuple
 
 
 def bulk_voidage(bed: Bed, *, bottom_exclude_dp: float = 1.0, top_exclude_dp: float = 1.0,
-                 surface_mm: float | None = None) -> BulkVoidage:
+                 surface_mm: float | None = None,
+                 empty: Literal["raise", "report"] = "raise") -> BulkVoidage:
     """Bulk voidage with the bed ends excluded.
 
     Parameters
@@ -210,6 +221,11 @@ def bulk_voidage(bed: Bed, *, bottom_exclude_dp: float = 1.0, top_exclude_dp: fl
         free surface ``H`` (default one ``dp`` each).
     surface_mm : float, optional
         Use this ``H`` instead of detecting it (:func:`free_surface_mm`).
+    empty : {"raise", "report"}, optional
+        When no slice is left after the exclusions (a stack shorter than
+        about two particle diameters): raise (default), or return a result
+        with ``available`` false, NaN voidage and the reason in
+        ``unavailable``.
 
     Returns
     -------
@@ -218,7 +234,7 @@ def bulk_voidage(bed: Bed, *, bottom_exclude_dp: float = 1.0, top_exclude_dp: fl
     Raises
     ------
     BedError
-        If no slice is left after the exclusions.
+        If no slice is left after the exclusions and ``empty="raise"``.
 
     Notes
     -----
@@ -228,6 +244,8 @@ def bulk_voidage(bed: Bed, *, bottom_exclude_dp: float = 1.0, top_exclude_dp: fl
     """
     if bottom_exclude_dp < 0 or top_exclude_dp < 0:
         raise BedError(f"exclusions must be >= 0 dp, got {bottom_exclude_dp}, {top_exclude_dp}")
+    if empty not in ("raise", "report"):
+        raise BedError(f"empty must be 'raise' or 'report', got {empty!r}")
     sv = slice_voidage(bed)
     if surface_mm is None:
         surface, rule = free_surface_mm(bed, sv.solid_fraction)
@@ -237,15 +255,17 @@ def bulk_voidage(bed: Bed, *, bottom_exclude_dp: float = 1.0, top_exclude_dp: fl
     lo = bottom_exclude_dp * dp
     hi = surface - top_exclude_dp * dp
     keep = np.flatnonzero((sv.z_mm >= lo) & (sv.z_mm <= hi) & np.isfinite(sv.voidage))
+    fields = dict(n_slices=int(keep.size), slices=keep.astype(np.int64),
+                  z_range_mm=(float(lo), float(hi)), surface_mm=float(surface), surface_rule=rule,
+                  bottom_excluded_mm=float(lo), top_excluded_mm=float(top_exclude_dp * dp))
     if keep.size == 0:
-        raise BedError(
-            f"no bulk slices: bed surface at {surface:.3g} mm, excluding {lo:.3g} mm at the bottom "
-            f"and {top_exclude_dp * dp:.3g} mm below the surface leaves nothing")
+        reason = (f"no bulk slices: bed surface at {surface:.3g} mm, excluding {lo:.3g} mm at the "
+                  f"bottom and {top_exclude_dp * dp:.3g} mm below the surface leaves nothing")
+        if empty == "raise":
+            raise BedError(reason)
+        return BulkVoidage(voidage=math.nan, std=math.nan, unavailable=reason, **fields)
     e = sv.voidage[keep]
-    return BulkVoidage(voidage=float(e.mean()), std=float(e.std()), n_slices=int(keep.size),
-                       slices=keep.astype(np.int64), z_range_mm=(float(lo), float(hi)),
-                       surface_mm=float(surface), surface_rule=rule,
-                       bottom_excluded_mm=float(lo), top_excluded_mm=float(top_exclude_dp * dp))
+    return BulkVoidage(voidage=float(e.mean()), std=float(e.std()), **fields)
 
 
 @dataclass(frozen=True, eq=False)
@@ -271,6 +291,9 @@ class RadialVoidage(_Result):
     slices_mode : str
         ``"bulk"`` (the slices of :func:`bulk_voidage`), ``"all"`` (every
         slice below the free surface), or ``"given"``.
+    note : str
+        Empty, or why the slices differ from those asked for (bulk slices
+        asked for, none exist: every slice below the free surface used).
     """
 
     r_inner_mm: np.ndarray
@@ -282,6 +305,7 @@ class RadialVoidage(_Result):
     packing_area_mm2: np.ndarray
     n_slices: int
     slices_mode: str
+    note: str = ""
     _columns = ("r_inner_mm", "r_outer_mm", "r_mid_mm", "wall_distance_dp", "voidage",
                 "ring_area_mm2", "packing_area_mm2")
 
@@ -316,7 +340,9 @@ def radial_voidage(bed: Bed, n_rings: int = 50, *,
         every slice below the free surface ``H`` (the paper's choice: for a
         sliced experiment, solid to its last section, that is every section;
         for a simulated bed it leaves out the empty lattice above the bed),
-        or the given slice indices.
+        or the given slice indices. A stack too short for bulk slices (see
+        :func:`bulk_voidage`) gets the ``"all"`` profile with the reason in
+        ``note``, not an error.
     **bulk_options
         Passed to :func:`bulk_voidage` when ``slices="bulk"``.
 
@@ -337,15 +363,19 @@ def radial_voidage(bed: Bed, n_rings: int = 50, *,
     if int(n_rings) != n_rings or n_rings < 1:
         raise BedError(f"n_rings must be a positive integer, got {n_rings!r}")
     n_rings = int(n_rings)
+    note = ""
     if isinstance(slices, str):
-        if slices == "bulk":
-            index = bulk_voidage(bed, **bulk_options).slices
-        elif slices == "all":
-            surface, _ = free_surface_mm(bed)
-            index = np.flatnonzero(bed.z_mm < surface)
-        else:
+        if slices not in ("bulk", "all"):
             raise BedError(f"slices must be 'bulk', 'all' or indices, got {slices!r}")
         mode = slices
+        if slices == "bulk":
+            bulk = bulk_voidage(bed, **bulk_options, empty="report")
+            index = bulk.slices
+            if not bulk.available:
+                mode, note = "all", f"{bulk.unavailable}; rings over every slice below the surface"
+        if mode == "all":
+            surface, _ = free_surface_mm(bed)
+            index = np.flatnonzero(bed.z_mm < surface)
     else:
         index = np.asarray(slices, dtype=np.int64)
         if index.size == 0 or index.min() < 0 or index.max() >= bed.shape[0]:
@@ -363,21 +393,25 @@ def radial_voidage(bed: Bed, n_rings: int = 50, *,
         r_inner_mm=edges[:-1], r_outer_mm=edges[1:], r_mid_mm=mid,
         wall_distance_dp=(radius - mid) / bed.particle_diameter_mm,
         voidage=_ratio(void_area, pack_area), ring_area_mm2=ring_area,
-        packing_area_mm2=pack_area, n_slices=int(index.size), slices_mode=mode)
+        packing_area_mm2=pack_area, n_slices=int(index.size), slices_mode=mode, note=note)
 
 
 def bed_metrics(bed: Bed, n_rings: int = 50, *,
                 radial_slices: Literal["bulk", "all"] = "bulk") -> dict[str, Any]:
     """Every metric of a bed as one JSON-ready dict.
 
-    Keys: ``bulk_voidage`` (float), ``bulk`` (the :class:`BulkVoidage`
-    fields), ``radial`` and ``slice`` (their arrays), ``bed`` (geometry).
+    Keys: ``bulk_voidage`` (float; None when the stack is too short for
+    bulk slices), ``bulk_unavailable`` (None, or the reason), ``bulk`` (the
+    :class:`BulkVoidage` fields), ``radial`` and ``slice`` (their arrays;
+    a short stack still has both, the rings over every slice below the
+    surface), ``bed`` (geometry).
     """
-    bulk = bulk_voidage(bed)
+    bulk = bulk_voidage(bed, empty="report")
     radial = radial_voidage(bed, n_rings, slices=radial_slices)
     sl = slice_voidage(bed)
     return {
-        "bulk_voidage": bulk.voidage,
+        "bulk_voidage": _jsonable(bulk.voidage),
+        "bulk_unavailable": bulk.unavailable or None,
         "bulk": bulk.to_dict(),
         "radial": radial.to_dict(),
         "slice": sl.to_dict(),

@@ -128,8 +128,10 @@ def test_bad_inputs_are_named():
         compare_beds(meas, [meas], labels=["a", "b"])
     phase = np.full((3, 8, 8), 1, np.uint8)  # solid to the top: the exclusions leave no slice
     tiny = Bed(phase, spacing_mm=(1, 1, 1), axis_yx_mm=(4, 4), radius_mm=4, particle_diameter_mm=2)
-    with pytest.raises(CompareError, match="tiny.tif: no bulk slices"):
-        compare_beds(meas, [tiny], labels=["tiny.tif"])
+    # a stack too short for bulk slices is compared on its profiles, its bulk marked unavailable
+    c = compare_beds(meas, [tiny], labels=["tiny.tif"])
+    assert c.warnings[0].startswith("tiny.tif: bulk voidage unavailable (no bulk slices")
+    assert np.isnan(c.groups[0].bulk_mean) and np.isnan(c.groups[0].errors.bulk_percent_error)
 
 
 def test_write_report_files_and_determinism(comparison, tmp_path):
