@@ -9,6 +9,7 @@ from ._ensemble import (EnsembleError, EnsembleResult, RepeatResult, repeat_seed
 from ._mesh_shapes import (SHAPE_FACTORIES, MeshShape, ShapeFileError, mesh_occupancy, mesh_shape,
                            raschig_ring, raschig_ring_mesh, template_shape, trilobe,
                            trilobe_area_mm2, trilobe_mesh)
+from ._estimate import PackEstimate, check_memory, estimate_pack, memory_limit_bytes
 from ._pack import SETTLING_CRITERION, CheckpointError, Progress, pack
 from ._shapes import Cylinder, Shape, Sphere, TemplateShape, voxelise
 from ._spec import (
@@ -19,6 +20,7 @@ from ._spec import (
 
 __all__ = [
     "pack", "Progress", "CheckpointError", "SETTLING_CRITERION",
+    "estimate_pack", "PackEstimate", "check_memory", "memory_limit_bytes",
     "load_spec", "spec_from_dict", "spec_to_dict", "spec_with", "SpecError", "SpecWarning",
     "BedSpec", "ColumnSpec", "TubeSpec", "ParticleSpec", "LatticeSpec", "PourSpec",
     "SettleSpec", "MotionSpec", "DigiCGPSpec", "TapSpec", "RunSpec", "ALGORITHMS",

@@ -403,7 +403,7 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
          progress: Callable[[Progress], None] | None = None,
          checkpoint: str | os.PathLike | None = None,
          checkpoint_every_s: float | None = None,
-         resume: bool = False) -> Bed:
+         resume: bool = False, memory_check: bool = True) -> Bed:
     """Pack a bed with DigiPac or DigiCGP on a voxel lattice.
 
     The column, its floor and its tubes are static obstacles on an isotropic
@@ -458,6 +458,10 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
     resume : bool
         Continue from ``checkpoint`` if it exists; the result equals the
         uninterrupted run's.
+    memory_check : bool
+        Refuse, before allocating, a run whose estimated memory
+        (:func:`simulate.estimate_pack`) exceeds what the machine has
+        (default); False tries anyway.
 
     Returns
     -------
@@ -470,7 +474,8 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
     Raises
     ------
     SpecError
-        Unknown algorithm or bad seed.
+        Unknown algorithm or bad seed, or more memory needed than the
+        machine has (``memory_check``).
     CheckpointError
         ``resume`` with a checkpoint of another run.
 
@@ -496,6 +501,10 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
     if algorithm not in ALGORITHMS:
         raise SpecError(f"{spec.source}: algorithm = {algorithm!r}: must be one of {ALGORITHMS}")
     seed, words = _seed_words(spec.run.seed if rng is None else rng)
+    if memory_check:
+        from ._estimate import check_memory
+
+        check_memory(spec)
     run = _Run(spec, algorithm, words)
     meta = run.meta(seed if seed is not None else [int(v) for v in words])
     every = spec.run.checkpoint_every_s if checkpoint_every_s is None else checkpoint_every_s
