@@ -41,15 +41,42 @@ def shape_points_mm(shape: Shape) -> np.ndarray:
     last = occ.shape[0] - 1 - occ[::-1].argmax(axis=0)[jj, ii]
     cells = np.concatenate([np.stack([first, jj, ii], 1), np.stack([last, jj, ii], 1)])
     corners = np.array([[a, b, c] for a in (0, 1) for b in (0, 1) for c in (0, 1)], np.float64)
-    zyx = (cells[:, None, :] + corners[None]).reshape(-1, 3) - 0.5 * np.array(occ.shape)
-    return zyx[:, ::-1] * h  # (x, y, z)
+    zyx = np.unique((cells[:, None, :] + corners[None]).reshape(-1, 3), axis=0)
+    return (zyx - 0.5 * np.array(occ.shape))[:, ::-1] * h  # (x, y, z)
 
 
 def _hull_2d(points: np.ndarray) -> np.ndarray:
-    """Convex hull ``(k, 2)`` of 2-D points (OpenCV's, in float32: micrometre-exact in mm)."""
-    import cv2
+    """Convex hull ``(k, 2)`` of 2-D points, counter-clockwise (Andrew's monotone chain).
 
-    return cv2.convexHull(np.ascontiguousarray(points, np.float32)).reshape(-1, 2).astype(np.float64)
+    Points strictly inside the polygon of the extreme points in eight
+    directions cannot be hull vertices and are dropped first (Akl-Toussaint).
+    """
+    pts = np.unique(np.round(np.asarray(points, np.float64), 9), axis=0)
+    if len(pts) > 64:
+        dirs = np.array([(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)],
+                        np.float64)
+        poly = pts[np.argmax(pts @ dirs.T, axis=0)]          # counter-clockwise, convex
+        edge = np.roll(poly, -1, axis=0) - poly
+        rel = pts[:, None, :] - poly[None, :, :]
+        cross = edge[None, :, 0] * rel[:, :, 1] - edge[None, :, 1] * rel[:, :, 0]
+        degenerate = np.hypot(edge[:, 0], edge[:, 1]) == 0
+        inside = np.where(degenerate[None, :], True, cross > 0).all(axis=1)
+        pts = pts[~inside]
+    if len(pts) < 3:
+        return pts
+    xy = [(float(x), float(y)) for x, y in pts]   # sorted by x, then y (np.unique)
+
+    def half(seq):
+        out = []
+        for p in seq:
+            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
+                                     - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 0:
+                out.pop()
+            out.append(p)
+        return out
+
+    lower, upper = half(xy), half(xy[::-1])
+    return np.array(lower[:-1] + upper[:-1], np.float64)
 
 
 def _min_width_2d(points: np.ndarray) -> float:
