@@ -566,5 +566,78 @@ OUTPUT_CASES = [
 ]
 
 
-ALL_CASES: list[Case] = [*BED_CASES, *SPEC_CASES, *IMAGE_CASES, *OUTPUT_CASES]
+# ---------------------------------------------------------------- late failures
+# Each command starts its work and writes part of its output before it fails: a later
+# repeat meets a damaged checkpoint, or a file it writes last is blocked by a folder of
+# that name. Exit 2, one line, and the folders must hold exactly what they held before
+# (the files the command had already written removed again).
+
+def _blocked(name: str) -> Callable[[Path], None]:
+    """Put a folder where a command writes the file ``name`` inside its ``--out`` folder."""
+    def make(out: Path) -> None:
+        (out / name).mkdir(parents=True, exist_ok=True)
+    return make
+
+
+def _tiny_spec(folder: Path) -> Path:
+    """A bed that packs in a fraction of a second and has bulk slices: 16 mm column, 4 mm cylinders."""
+    spec = good_spec()
+    spec["column"] = {"diameter_mm": 16.0, "fill_height_mm": 9.0}
+    del spec["tubes"]
+    spec["pour"] = {"batch_size": 10}
+    path = folder / "tiny.toml"
+    path.write_text(toml_text(spec))
+    return path
+
+
+def _late_second_repeat(folder: Path) -> Setup:
+    """Repeat 0 packs and is written; repeat 1 resumes from a damaged checkpoint."""
+    def damaged_second_checkpoint(out: Path) -> None:
+        Path(f"{out.with_name(f'{out.stem}_r1{out.suffix}')}.ckpt.npz").write_bytes(b"PK\x03\x04 cut")
+    return Setup([Run(["simulate", str(_tiny_spec(folder)), "--quiet", "--repeats", "2", "--resume"],
+                      "file", damaged_second_checkpoint)],
+                 ("_r1.tif.ckpt.npz",), r"not a readable checkpoint")
+
+
+def _late_render(folder: Path) -> Setup:
+    """Every section image is written, then truth.json is blocked."""
+    bed = write_bed(folder / "bed.tif", good_bed())
+    return Setup([Run(["render", str(bed), "--quiet", "--image-px", "64"], "dir",
+                      _blocked("truth.json"))], ("truth.json",), r"is a folder")
+
+
+def _late_compare(folder: Path) -> Setup:
+    """The report and the tables are written, then summary.json is blocked."""
+    measured = write_bed(folder / "measured.tif", good_bed())
+    predicted = write_bed(folder / "predicted.tif", good_bed().replace(source="digicgp"))
+    return Setup([Run(["compare", "--measured", str(measured), "--predicted", str(predicted)],
+                      "dir", _blocked("summary.json"))], ("summary.json",), r"is a folder")
+
+
+def _late_sweep(folder: Path) -> Setup:
+    """Both points are packed and the tables written, then summary.json is blocked."""
+    return Setup([Run(["sweep", str(_tiny_spec(folder)), "--param", "pour.batch_size=10,20",
+                       "--repeats", "1", "--quiet"], "dir", _blocked("summary.json"))],
+                 ("summary.json",), r"is a folder")
+
+
+def _late_scan_qa(folder: Path) -> Setup:
+    """The QA overlays, montage and table are written, then qa.json is blocked."""
+    sections = write_sections(folder)
+    qa = folder / "qa"
+    (qa / "qa.json").mkdir(parents=True)
+    return Setup([Run(["scan", str(sections), *SCAN_OPTIONS, "--qa", str(qa)], "file")],
+                 ("qa.json",), r"is a folder")
+
+
+LATE_CASES = [
+    Case("late-simulate-second-repeat", _late_second_repeat, ("simulate",)),
+    Case("late-render-truth-blocked", _late_render, ("render",)),
+    Case("late-compare-summary-blocked", _late_compare, ("compare",)),
+    Case("late-sweep-summary-blocked", _late_sweep, ("sweep",)),
+    Case("late-scan-qa-blocked", _late_scan_qa, ("scan",)),
+]
+
+
+ALL_CASES: list[Case] = [*BED_CASES, *SPEC_CASES, *IMAGE_CASES, *OUTPUT_CASES, *LATE_CASES]
 """Every corpus case, in the order the tests list them."""
