@@ -7,14 +7,37 @@ package does not import.
 
 from compare import __version__
 
-from ._export import (ExportError, PelletSurfaces, container_surfaces, export_stl,
-                      pellet_surfaces, read_poses, voxel_surface, write_poses, write_stl)
-from ._load import ScanError, Sections, load_sections
-from ._render import RenderTruth, render
-from ._scan import scan
-from ._synthetic import cylinder_bed, procedural_bed
+_EXPORT = ("ExportError", "PelletSurfaces", "container_surfaces", "export_stl", "pellet_surfaces",
+           "read_poses", "voxel_surface", "write_poses", "write_stl")
+_LOAD = ("ScanError", "Sections", "load_sections")
+_RENDER = ("RenderTruth", "render")
+_SYNTHETIC = ("cylinder_bed", "procedural_bed")
 
 __all__ = ["__version__", "scan", "render", "ScanError", "Sections", "load_sections",
            "RenderTruth", "procedural_bed", "cylinder_bed",
            "export_stl", "pellet_surfaces", "container_surfaces", "voxel_surface",
            "write_stl", "write_poses", "read_poses", "PelletSurfaces", "ExportError"]
+
+
+def __getattr__(name: str):
+    """Load the imaging modules when first used, so that the command line starts fast
+    (``bedscan simulate`` and ``bedscan metrics`` need none of SciPy's signal or image code)."""
+    if name in _EXPORT:
+        from . import _export as module
+    elif name in _LOAD:
+        from . import _load as module
+    elif name in _RENDER:
+        from . import _render as module
+    elif name == "scan":
+        from . import _scan as module
+    elif name in _SYNTHETIC:
+        from . import _synthetic as module
+    else:
+        raise AttributeError(f"module 'bedscan' has no attribute {name!r}")
+    value = getattr(module, name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

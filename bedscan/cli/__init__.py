@@ -5,7 +5,8 @@ Each subcommand lives in its own module, named like the command
 ``add_parser(subparsers)`` and ``run(args) -> int``: it parses, calls one
 library or workflow function and prints. This module only builds the
 parser, dispatches and maps domain errors (:class:`compare.BedscanError`,
-missing files) to one line on stderr and exit code 2.
+missing files) to one line on stderr and exit code 2; a command that exits
+non-zero leaves no new output behind (:mod:`bedscan.cli._outputs`).
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ import os
 import sys
 
 from compare import BedscanError, __version__
+
+from ._outputs import NewOutputs
 
 COMMANDS = ("metrics", "compare", "regress", "sweep", "export", "simulate", "scan", "render", "demo",
             "validate")
@@ -75,6 +78,19 @@ def main(argv: list[str] | None = None) -> int:
     if not args.command:
         parser.print_help()
         return EXIT_BAD_INPUT
+    outputs = NewOutputs(args)
+    try:
+        code = _run(args)
+    except BaseException:
+        outputs.remove_new()
+        raise
+    if code != 0:
+        outputs.remove_new()   # a late failure leaves no partial output behind
+    return code
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The command's exit code; domain errors as one line on stderr."""
     try:
         return int(args.run(args) or 0)
     except BedscanError as exc:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 from compare import compare_beds, read_bed, write_report
 
@@ -37,12 +38,16 @@ def run(args: argparse.Namespace) -> int:
     m = comparison.measured
     for w in comparison.warnings:
         print(f"warning: {w}")
-    print(f"measured {args.measured}: bulk voidage {m.bulk.voidage:.4f}"
+    bulk = f"{m.bulk.voidage:.4f}" if m.bulk.available else "unavailable"
+    print(f"measured {args.measured}: bulk voidage {bulk}"
           + (f" (paper's bed {files.reference_bed})" if files.reference_bed else ""))
     for g in comparison.groups:
         e = g.errors
-        sd = f" +- {g.bulk_sd:.4f}" if g.n > 1 else ""
-        print(f"{g.source:>9} (n={g.n}): bulk {g.bulk_mean:.4f}{sd}, error {e.bulk_percent_error:+.2f} %, "
+        sd = f" +- {g.bulk_sd:.4f}" if g.n > 1 and math.isfinite(g.bulk_sd) else ""
+        mean = f"{g.bulk_mean:.4f}{sd}" if math.isfinite(g.bulk_mean) else "unavailable"
+        error = (f"{e.bulk_percent_error:+.2f} %" if math.isfinite(e.bulk_percent_error)
+                 else "unavailable")
+        print(f"{g.source:>9} (n={g.n}): bulk {mean}, error {error}, "
               f"radial MAE {e.radial_mae:.4f}, RMSE {e.radial_rmse:.4f}")
     print(f"report: {files.html}")
     return 0

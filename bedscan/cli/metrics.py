@@ -1,4 +1,10 @@
-"""``bedscan metrics BED.tif``: slice, bulk and radial voidage of one bed."""
+"""``bedscan metrics BED.tif``: slice, bulk and radial voidage of one bed.
+
+A stack too short for bulk slices (under about two particle diameters)
+still gets its slice voidage and its radial profile over every section;
+the bulk value is reported unavailable, with the reason, and the exit code
+is 0.
+"""
 
 from __future__ import annotations
 
@@ -31,10 +37,18 @@ def run(args: argparse.Namespace) -> int:
     print(f"{args.bed}: {bed.source} bed, {bed.shape[0]} x {bed.shape[1]} x {bed.shape[2]} voxels "
           f"of {dz:g} x {dy:.4g} x {dx:.4g} mm, column R = {bed.radius_mm:g} mm, "
           f"{len(bed.inserts_mm)} insert(s), dp = {bed.particle_diameter_mm:g} mm")
-    print(f"bulk voidage   {bulk['voidage']:.4f}  (sd {bulk['std']:.4f} over {bulk['n_slices']} slices, "
-          f"z {bulk['z_range_mm'][0]:.1f}-{bulk['z_range_mm'][1]:.1f} mm; surface H = "
-          f"{bulk['surface_mm']:.1f} mm, {bulk['surface_rule']})")
-    print(f"radial voidage ({args.rings} rings, {radial['slices_mode']} slices):")
+    if metrics["bulk_unavailable"]:
+        print(f"bulk voidage   unavailable: {metrics['bulk_unavailable']} (surface H = "
+              f"{bulk['surface_mm']:.1f} mm, {bulk['surface_rule']})")
+    else:
+        print(f"bulk voidage   {bulk['voidage']:.4f}  (sd {bulk['std']:.4f} over {bulk['n_slices']} "
+              f"slices, z {bulk['z_range_mm'][0]:.1f}-{bulk['z_range_mm'][1]:.1f} mm; surface H = "
+              f"{bulk['surface_mm']:.1f} mm, {bulk['surface_rule']})")
+    sl = metrics["slice"]["voidage"]
+    shown = [v for v in sl if v is not None]
+    print(f"slice voidage  {len(sl)} slices" + (f", {min(shown):.4f} to {max(shown):.4f}" if shown else ""))
+    over = f"{radial['slices_mode']} slices" + (f"; {radial['note']}" if radial["note"] else "")
+    print(f"radial voidage ({args.rings} rings, {over}):")
     print("  wall distance (dp)  voidage")
     for d, e in zip(radial["wall_distance_dp"], radial["voidage"]):
         print(f"  {d:18.3f}  {'   nan' if e is None else f'{e:.4f}'}")

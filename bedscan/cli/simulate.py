@@ -7,6 +7,10 @@ repeat=i)`` (seed ``simulate.repeat_seeds(SEED, N)[i]``: independent
 streams, the seeds ``bedscan sweep`` uses) and is written to
 ``BED_r<i>.tif``. Each bed is summarised through :mod:`compare` (bulk
 voidage).
+Before packing, the run is sized from the spec (:func:`simulate.estimate_pack`:
+pellets, memory, a rough time), shown first in the progress display; a run
+that needs more memory than the machine has is refused (exit 2) unless
+``--no-memory-check``.
 A run writes a checkpoint ``BED.tif.ckpt.npz`` every ``--checkpoint-every``
 seconds; after a kill, the same command with ``--resume`` finishes to the
 bed an uninterrupted run gives.
@@ -49,6 +53,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="seconds between checkpoints (default: the spec's run.checkpoint_every_s)")
     p.add_argument("--resume", action="store_true",
                    help="continue from the checkpoint next to each output, if there is one")
+    p.add_argument("--no-memory-check", action="store_true",
+                   help="pack even when the estimated memory exceeds what the machine has")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(run=run)
 
@@ -61,7 +67,7 @@ def _outputs(out: Path, repeats: int) -> list[Path]:
 
 def _simulate_one(spec_path: str, overrides: list[tuple[str, Any]], algorithm: str | None,
                   seed: int, repeat: int | None, out: str, every: float | None, resume: bool, label: str,
-                  quiet: bool) -> dict[str, Any]:
+                  quiet: bool, memory_check: bool = False) -> dict[str, Any]:
     """Pack one bed and write it: ``pack(spec, rng=seed)``, or repeat ``repeat`` of base seed ``seed``."""
     from simulate import load_spec, pack, pack_repeat, repeat_seeds, spec_with
 
@@ -82,16 +88,17 @@ def _simulate_one(spec_path: str, overrides: list[tuple[str, Any]], algorithm: s
 
     t0 = time.monotonic()
     options = {"progress": show, "checkpoint": f"{out}.ckpt.npz", "checkpoint_every_s": every,
-               "resume": resume}
+               "resume": resume, "memory_check": memory_check}
     if repeat is None:
         bed = pack(spec, algorithm, seed, **options)
     else:
         bed = pack_repeat(spec, algorithm, seed, repeat, **options)
         seed = repeat_seeds(seed, repeat + 1)[repeat]
     write_bed(out, bed)
-    bv = bulk_voidage(bed)
+    bv = bulk_voidage(bed, empty="report")
     return {"out": out, "seed": seed, "pellets": len(bed.particles), "voidage": bv.voidage,
-            "surface_mm": bv.surface_mm, "elapsed_s": time.monotonic() - t0,
+            "unavailable": bv.unavailable, "surface_mm": bv.surface_mm,
+            "elapsed_s": time.monotonic() - t0,
             "algorithm": bed.source, "name": spec.name}
 
 
@@ -100,7 +107,8 @@ def _simulate_job(job: tuple[Any, ...]) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from simulate import SpecError, executor, load_spec, repeat_seeds, spec_with
+    from simulate import (SpecError, check_memory, estimate_pack, executor, load_spec, repeat_seeds,
+                          spec_with)
 
     if args.repeats < 1:
         raise SpecError(f"--repeats {args.repeats}: must be >= 1")
@@ -118,19 +126,29 @@ def run(args: argparse.Namespace) -> int:
     outs = _outputs(Path(args.out), args.repeats)
     if not outs[0].parent.is_dir():
         raise SpecError(f"{args.out}: output folder {outs[0].parent} does not exist")
+    estimate = estimate_pack(spec, args.algorithm)   # from the spec alone, before allocating
+    if not args.no_memory_check and args.scheduler is None:
+        check_memory(spec, estimate, workers=min(args.jobs, args.repeats))
+    if not args.quiet:
+        each = " each" if args.repeats > 1 else ""
+        print(f"{spec.name}: {estimate.summary()}{each}", file=sys.stderr, flush=True)
+    # checked here for the local processes; workers on a cluster check their own machine
+    remote_check = args.scheduler is not None and not args.no_memory_check
     jobs = [(str(args.spec), overrides, args.algorithm, seed0, i, str(o), args.checkpoint_every,
-             args.resume, f"{spec.name} seed {seed}", args.quiet)
+             args.resume, f"{spec.name} seed {seed}", args.quiet, remote_check)
             for seed, i, o in zip(seeds, repeats, outs)]
     if args.scheduler is not None:       # the workers may run elsewhere: absolute paths
         jobs = [(str(Path(j[0]).resolve()), *j[1:5], str(Path(j[5]).resolve()), *j[6:]) for j in jobs]
     with executor(min(args.jobs, len(jobs)), args.scheduler) as ex:
         results = list(ex.map(_simulate_job, jobs))
     for r in results:
+        bulk = (f"bulk voidage {r['voidage']:.4f}" if not r["unavailable"]
+                else f"bulk voidage unavailable ({r['unavailable']})")
         print(f"wrote {r['out']}: {r['name']} {r['algorithm']} seed {r['seed']}, "
-              f"{r['pellets']} pellets, bulk voidage {r['voidage']:.4f} "
+              f"{r['pellets']} pellets, {bulk} "
               f"(surface H = {r['surface_mm']:.1f} mm), {r['elapsed_s']:.1f} s")
-    if len(results) > 1:
-        e = [r["voidage"] for r in results]
+    e = [r["voidage"] for r in results if not r["unavailable"]]
+    if len(e) > 1:
         mean = sum(e) / len(e)
         sd = math.sqrt(sum((v - mean) ** 2 for v in e) / (len(e) - 1))
         print(f"bulk voidage over {len(e)} repeats: {mean:.4f} +- {sd:.4f} (sd)")

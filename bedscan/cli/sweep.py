@@ -32,6 +32,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--keep-beds", action="store_true",
                    help="also write every repeat's bed under OUT_DIR")
     p.add_argument("--out", required=True, metavar="OUT_DIR", help="output folder (created)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines (one per finished repeat)")
     p.set_defaults(run=run)
 
 
@@ -47,6 +48,8 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
 
     def report(res: Any, values: dict[str, Any]) -> None:
+        if args.quiet:
+            return
         label = " ".join(f"{k}={v}" for k, v in values.items()) or spec.name
         print(f"{label}: repeat {res.repeat}: bulk voidage {res.bulk_voidage:.4f}, "
               f"{res.pellets} pellets", file=sys.stderr, flush=True)

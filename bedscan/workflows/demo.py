@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import simulate
-from bedscan import scan
+import bedscan  # bedscan.scan is loaded when first used
 from compare import (Bed, BedscanError, bulk_voidage, compare_beds, data_dir, load_reference,
                      match_reference, percent_error, read_bed, read_bed_header, write_bed, write_report)
 
@@ -232,7 +232,7 @@ def run_demo(out_dir: str | Path = DEFAULT_OUT, *, samples: str | Path | None = 
     found = find_samples(samples)
     t0 = time.monotonic()
     say(f"scanning {found.sections} ({', '.join(f'{k}={v:g}' for k, v in found.scan_options.items())})")
-    measured = scan(found.sections, **found.scan_options)
+    measured = bedscan.scan(found.sections, **found.scan_options)
     timings["scan"] = time.monotonic() - t0
     measured_path = write_bed(out / "measured.tif", measured)
     spec, origin, spec_vpd = _spec_for(found, measured, voxels_per_dp)

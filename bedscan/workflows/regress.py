@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 import simulate
-from bedscan import scan
+import bedscan  # bedscan.scan is loaded when first used
 from compare import Bed, BedscanError, atomic_path, data_dir, read_bed, summarize_bed, to_jsonable
 
 __all__ = ["RegressError", "Drift", "BedCheck", "RegressResult", "regress", "bed_regress_metrics",
@@ -196,7 +196,7 @@ def _build(folder: Path, where: str, build: dict[str, Any]) -> Bed:
                 raise RegressError(f"{where}: build.files {build['files']} match nothing in {sections}")
             source = files
         try:
-            return scan(source, **dict(build.get("options", {})))
+            return bedscan.scan(source, **dict(build.get("options", {})))
         except BedscanError as exc:
             raise _BuildFailed(f"bedscan.scan failed: {exc}") from None
     raise RegressError(f"{where}: build.kind = {kind!r}: must be 'file', 'simulate' or 'scan'")

@@ -346,7 +346,7 @@ SPEC_CASES = [
           ("motion.rebound_probability",), r"probability"),
     _spec("spec-missing-file", None, (), r"no such file", name="absent.toml"),
     _spec("spec-resume-damaged-checkpoint", lambda s: None, (".tif.ckpt.npz",),
-          r"not a readable checkpoint", extra=("--resume",), names_spec=False,
+          r"not a readable checkpoint", extra=("--resume", "--quiet"), names_spec=False,
           beside_out=lambda out: Path(f"{out}.ckpt.npz").write_bytes(b"PK\x03\x04 cut short")),
     _spec("spec-set-unknown-parameter", lambda s: None, ("nonsense",), r"unknown parameter",
           extra=("--set", "nonsense=1")),
