@@ -19,7 +19,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ._bed import INSERT, OUTSIDE, SOLID, VOID
+from ._bed import INSERT, OUTSIDE, SOLID, VOID, Bed
 from ._comparison import BedSummary, Comparison
 from ._features import tube_band_dp
 from ._html import SOURCE_LABELS
@@ -214,13 +214,27 @@ def slice_near(summary: BedSummary, z_mm: float) -> int:
     return int(bulk[np.argmin(np.abs(np.asarray(summary.bed.z_mm)[bulk] - z_mm))])
 
 
+SLICE_MARGIN = 0.12
+"""Margin of the slice panels beyond the widest column, as a fraction of its radius."""
+
+
+def slice_half_width_mm(beds: Sequence[Bed]) -> float:
+    """Half the side (mm) of the square every slice panel shows: the widest column's
+    radius plus :data:`SLICE_MARGIN` of it (room for the scale bar)."""
+    return (1.0 + SLICE_MARGIN) * max(float(b.radius_mm) for b in beds)
+
+
 def plot_slices(comparison: Comparison, *, title: str | None = None) -> bytes:
     """One slice of the measured bed and of each group's first repeat, side by side.
 
     The measured slice is the middle one of its bulk slices; each predicted
-    slice is the bulk slice of that bed nearest the same height. Phase
-    colours come from the perceptually uniform *cividis* map (void light,
-    solid dark), tubes grey, outside white; each panel has a scale bar.
+    slice is the bulk slice of that bed nearest the same height. Every panel
+    shows the same square in mm, centred on its bed's column axis and a
+    little wider than the widest column, so the columns appear at one scale
+    whatever frame each image has around its column (a scanned bed keeps the
+    photograph's margin, a simulated one has almost none). Phase colours
+    come from the perceptually uniform *cividis* map (void light, solid
+    dark), tubes grey, outside white; each panel has the same scale bar.
     """
     import matplotlib
     from matplotlib.patches import Patch
@@ -236,6 +250,8 @@ def plot_slices(comparison: Comparison, *, title: str | None = None) -> bytes:
         m = comparison.measured
         shown = _panel_slices(m)
         z_at = float(m.bed.z_mm[int(shown[len(shown) // 2])])
+        half = slice_half_width_mm([s.bed for _, s in beds])
+        bar = _nice_length(2 * half)
         for ax, (name, s) in zip(axes, beds):
             bed = s.bed
             k = slice_near(s, z_at)
@@ -243,10 +259,13 @@ def plot_slices(comparison: Comparison, *, title: str | None = None) -> bytes:
             h, w = bed.shape[1] * dy, bed.shape[2] * dx
             ax.imshow(np.asarray(bed.phase[k]), cmap=cmap, vmin=-0.5, vmax=3.5, interpolation="nearest",
                       extent=(0, w, h, 0))
-            bar = _nice_length(w)
-            x0, y0 = 0.05 * w, 0.95 * h
+            cy, cx = bed.axis_yx_mm
+            ax.set_xlim(cx - half, cx + half)
+            ax.set_ylim(cy + half, cy - half)
+            ax.set_facecolor("white")
+            x0, y0 = cx - 0.9 * half, cy + 0.9 * half
             ax.plot([x0, x0 + bar], [y0, y0], color="black", linewidth=3, solid_capstyle="butt")
-            ax.text(x0 + bar / 2, y0 - 0.02 * h, f"{bar:g} mm", ha="center", va="bottom", fontsize=9,
+            ax.text(x0 + bar / 2, y0 - 0.04 * half, f"{bar:g} mm", ha="center", va="bottom", fontsize=9,
                     bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.0})
             ax.set_title(f"{name}\nz = {bed.z_mm[k]:.1f} mm", fontsize=10)
             ax.set_xticks([])
