@@ -8,6 +8,7 @@ slices at a time, so a memory-mapped bed larger than memory works.
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Any, Literal, Sequence
 
