@@ -15,7 +15,11 @@ import subprocess
 import sys
 
 _ANNOUNCE = '''
-import os as _os, time as _time
+import os as _os, signal as _signal, time as _time
+
+# Ctrl-C raises KeyboardInterrupt here as in a terminal, even when the test runner was
+# started in the background (where the shell hands its children SIGINT ignored)
+_signal.signal(_signal.SIGINT, _signal.default_int_handler)
 
 def _announce_and_wait(what):
     with _os.fdopen(int(_os.environ["ANNOUNCE_FD"]), "w") as _fh:
