@@ -12,11 +12,18 @@ _EXPORT = ("ExportError", "PelletSurfaces", "container_surfaces", "export_stl", 
 _LOAD = ("ScanError", "Sections", "load_sections")
 _RENDER = ("RenderTruth", "render")
 _SYNTHETIC = ("cylinder_bed", "procedural_bed")
+_PELLETS = ("PELLET_COLUMNS", "ParticleMatch", "SegmentError", "axis_quaternions", "match_particles",
+            "segment")
+_PELLETS_QA = ("write_segment_qa",)
+_PICTURE = ("PictureError", "picture", "picture_png", "pictures_side_by_side", "write_picture")
 
 __all__ = ["__version__", "scan", "render", "ScanError", "Sections", "load_sections",
            "RenderTruth", "procedural_bed", "cylinder_bed",
            "export_stl", "pellet_surfaces", "container_surfaces", "voxel_surface",
-           "write_stl", "write_poses", "read_poses", "PelletSurfaces", "ExportError"]
+           "write_stl", "write_poses", "read_poses", "PelletSurfaces", "ExportError",
+           "segment", "SegmentError", "PELLET_COLUMNS", "match_particles", "ParticleMatch",
+           "axis_quaternions", "write_segment_qa",
+           "picture", "picture_png", "write_picture", "pictures_side_by_side", "PictureError"]
 
 
 def __getattr__(name: str):
@@ -32,6 +39,12 @@ def __getattr__(name: str):
         from . import _scan as module
     elif name in _SYNTHETIC:
         from . import _synthetic as module
+    elif name in _PELLETS:
+        from . import _pellets as module
+    elif name in _PELLETS_QA:
+        from . import _pellets_qa as module
+    elif name in _PICTURE:
+        from . import _picture as module
     else:
         raise AttributeError(f"module 'bedscan' has no attribute {name!r}")
     value = getattr(module, name)
