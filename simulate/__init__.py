@@ -18,7 +18,8 @@ from ._mesh_shapes import (SHAPE_FACTORIES, MeshShape, ShapeFileError, mesh_occu
                            raschig_ring, raschig_ring_mesh, shape_surface_from_description,
                            template_shape, trilobe, trilobe_area_mm2, trilobe_mesh)
 from ._estimate import PackEstimate, check_memory, estimate_pack, memory_limit_bytes
-from ._pack import SETTLING_CRITERION, CheckpointError, Progress, pack
+from ._pack import (SETTLING_CRITERION, CheckpointError, Progress, available_cores,
+                    default_threads, limit_threads, pack)
 from ._shapes import Cylinder, Shape, Sphere, TemplateShape, voxelise
 from ._spec import (
     ALGORITHMS, PROTOCOLS, BedSpec, ColumnSpec, DigiCGPSpec, FrictionSpec, LatticeSpec,
@@ -28,7 +29,8 @@ from ._spec import (
 )
 
 __all__ = [
-    "pack", "Progress", "CheckpointError", "SETTLING_CRITERION",
+    "pack", "Progress", "CheckpointError", "SETTLING_CRITERION", "default_threads",
+    "available_cores", "limit_threads",
     "estimate_pack", "PackEstimate", "check_memory", "memory_limit_bytes",
     "load_spec", "spec_path", "spec_from_dict", "spec_to_dict", "spec_with", "SpecError", "SpecWarning",
     "BedSpec", "ColumnSpec", "TubeSpec", "ParticleSpec", "LatticeSpec", "PourSpec",

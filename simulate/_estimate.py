@@ -30,8 +30,8 @@ __all__ = ["PackEstimate", "estimate_pack", "memory_limit_bytes", "check_memory"
 #: 8-byte words per voxel row: the kernels pad each row by this many bits each side
 _XPAD = 64
 #: bytes of per-pellet state besides the row masks (rbox, anchor, quat, zmin, count, guide,
-#: force, torque, active)
-_PELLET_BYTES = 8 * (4 + 3 + 4 + 1 + 1 + 1 + 3 + 3 + 1)
+#: force, torque, held, active, and each pellet's random stream)
+_PELLET_BYTES = 8 * (4 + 3 + 4 + 1 + 1 + 1 + 3 + 3 + 1 + 1 + 4)
 #: bytes per voxel of the finished bed at its peak: int32 labels, uint8 phase, the
 #: boolean solid mask, and the little-endian copy of the labels the writer compresses
 _BED_BYTES_PER_VOXEL = 4 + 1 + 1 + 4

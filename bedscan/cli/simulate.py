@@ -7,6 +7,11 @@ repeat=i)`` (seed ``simulate.repeat_seeds(SEED, N)[i]``: independent
 streams, the seeds ``bedscan sweep`` uses) and is written to
 ``BED_r<i>.tif``. Each bed is summarised through :mod:`compare` (bulk
 voidage).
+Threads (``--threads``, default: the cores available, at most what the bed
+can use) step pellets of one bed that are far apart at the same time; the
+bed is the same, byte for byte, with any thread count. Repeats on several
+processes share the cores: each process uses ``cores // jobs`` threads unless
+``--threads`` says otherwise.
 Before packing, the run is sized from the spec (:func:`simulate.estimate_pack`:
 pellets, memory, a rough time), shown first in the progress display; a run
 that needs more memory than the machine has is refused (exit 2) unless
@@ -43,6 +48,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--repeats", type=int, default=1,
                    help="independent repeats written to BED_r<i>.tif (default 1)")
     p.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
+    p.add_argument("--threads", type=int, default=None, metavar="N",
+                   help="threads within each bed (default: the cores available, divided "
+                        "among --jobs processes, at most what the bed can use); the bed does "
+                        "not depend on it")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run the repeats on an existing Dask cluster (e.g. tcp://head:8786) "
                         "instead of local processes; workers need the spec and output paths")
@@ -67,7 +76,7 @@ def _outputs(out: Path, repeats: int) -> list[Path]:
 
 def _simulate_one(spec_path: str, overrides: list[tuple[str, Any]], algorithm: str | None,
                   seed: int, repeat: int | None, out: str, every: float | None, resume: bool, label: str,
-                  quiet: bool, memory_check: bool = False) -> dict[str, Any]:
+                  quiet: bool, threads: int | None = None, memory_check: bool = False) -> dict[str, Any]:
     """Pack one bed and write it: ``pack(spec, rng=seed)``, or repeat ``repeat`` of base seed ``seed``."""
     from simulate import load_spec, pack, pack_repeat, repeat_seeds, spec_with
 
@@ -88,7 +97,7 @@ def _simulate_one(spec_path: str, overrides: list[tuple[str, Any]], algorithm: s
 
     t0 = time.monotonic()
     options = {"progress": show, "checkpoint": f"{out}.ckpt.npz", "checkpoint_every_s": every,
-               "resume": resume, "memory_check": memory_check}
+               "resume": resume, "threads": threads, "memory_check": memory_check}
     if repeat is None:
         bed = pack(spec, algorithm, seed, **options)
     else:
@@ -114,6 +123,8 @@ def run(args: argparse.Namespace) -> int:
         raise SpecError(f"--repeats {args.repeats}: must be >= 1")
     if args.jobs < 1:
         raise SpecError(f"--jobs {args.jobs}: must be >= 1")
+    if args.threads is not None and args.threads < 1:
+        raise SpecError(f"--threads {args.threads}: must be >= 1")
     overrides = parse_set(args.set)
     spec = load_spec(args.spec)                      # validate before starting workers
     for name, value in overrides:
@@ -135,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
     # checked here for the local processes; workers on a cluster check their own machine
     remote_check = args.scheduler is not None and not args.no_memory_check
     jobs = [(str(args.spec), overrides, args.algorithm, seed0, i, str(o), args.checkpoint_every,
-             args.resume, f"{spec.name} seed {seed}", args.quiet, remote_check)
+             args.resume, f"{spec.name} seed {seed}", args.quiet, args.threads, remote_check)
             for seed, i, o in zip(seeds, repeats, outs)]
     if args.scheduler is not None:       # the workers may run elsewhere: absolute paths
         jobs = [(str(Path(j[0]).resolve()), *j[1:5], str(Path(j[5]).resolve()), *j[6:]) for j in jobs]

@@ -73,7 +73,7 @@ def test_five_metre_column_refused_at_once(tmp_path):
     lines = proc.stderr.splitlines()
     assert len(lines) == 1, proc.stderr
     assert lines[0].startswith("bedscan simulate: error: ") and "TA1.toml" in lines[0]
-    assert "needs about 130.2 GiB of memory" in lines[0] and "--no-memory-check" in lines[0]
+    assert "needs about 130." in lines[0] and "GiB of memory" in lines[0] and "--no-memory-check" in lines[0]
     assert proc.stdout == "" and list(tmp_path.iterdir()) == []
     print(f"refused in {wall:.2f} s (process start and imports included)")
 

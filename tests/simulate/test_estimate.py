@@ -43,7 +43,7 @@ def test_five_metre_column_is_refused_before_allocating():
     assert time.perf_counter() - t0 < 5.0          # arithmetic only (generous on a loaded machine)
     assert e.capacity == pytest.approx(2811719, rel=1e-4)  # the slots the engine would allocate
     assert e.memory_bytes > 100 * 2**30
-    with pytest.raises(SpecError, match=r"TA1.toml: the packing needs about 130.2 GiB .*"
+    with pytest.raises(SpecError, match=r"TA1.toml: the packing needs about 130\.\d GiB .*"
                                         r"1,414,958 pellets.*more than the 8.0 GiB .*test limit"):
         check_memory(spec, e, limit=(8 * 2**30, "test limit"))
     with pytest.raises(SpecError, match=r"more than the .* GiB of this machine's"):
