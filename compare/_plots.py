@@ -19,7 +19,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ._bed import INSERT, OUTSIDE, SOLID, VOID
+from ._bed import INSERT, OUTSIDE, SOLID, VOID, Bed
 from ._comparison import BedSummary, Comparison
 from ._features import tube_band_dp
 from ._html import SOURCE_LABELS
@@ -151,17 +151,18 @@ def plot_axial(comparison: Comparison, *, title: str | None = None) -> bytes:
         fig = _figure(7.0, 3.9)
         ax = fig.add_subplot()
         m = comparison.measured
-        lo, hi = m.bulk.z_range_mm
-        ax.axvspan(lo, hi, color="0.93", zorder=0, linewidth=0)
-        ax.text(0.5 * (lo + hi), 0.985, "measured bulk slices", ha="center", va="top",
-                transform=ax.get_xaxis_transform(), fontsize=9, color="0.35")
+        if m.bulk.available:
+            lo, hi = m.bulk.z_range_mm
+            ax.axvspan(lo, hi, color="0.93", zorder=0, linewidth=0)
+            ax.text(0.5 * (lo + hi), 0.985, "measured bulk slices", ha="center", va="top",
+                    transform=ax.get_xaxis_transform(), fontsize=9, color="0.35")
         for i, g in enumerate(comparison.groups):
             st = _style(g.source, i)
-            label = f"{st.pop('label')} (n={g.n}, bulk {g.bulk_mean:.3f})"
+            label = f"{st.pop('label')} (n={g.n}, bulk {_bulk_text(g.bulk_mean)})"
             _band(ax, g.axial_z_mm, g.axial_mean, g.axial_sd, st["color"])
             ax.plot(g.axial_z_mm, g.axial_mean, linewidth=1.4, label=label, **st)
         st = dict(SERIES_STYLES["measured"])
-        st["label"] = f"measured (bulk {m.bulk.voidage:.3f})"
+        st["label"] = f"measured (bulk {_bulk_text(m.bulk.voidage)})"
         ax.plot(m.slices.z_mm, m.slices.voidage, markersize=4.0, markeredgewidth=1.0, zorder=5, **st)
         ax.set_ylim(0, 1.02)
         ax.set_xlabel("height z (mm)")
@@ -192,19 +193,48 @@ def _nice_length(span_mm: float) -> float:
     return float(10 ** math.ceil(math.log10(target)))
 
 
+def _bulk_text(voidage: float) -> str:
+    return f"{voidage:.3f}" if math.isfinite(voidage) else "unavailable"
+
+
+def _panel_slices(summary: BedSummary) -> np.ndarray:
+    """The slices a panel may show: the bulk slices, or for a stack too short to have any,
+    every slice below the surface (every slice if none lies below it)."""
+    if summary.bulk.available:
+        return np.asarray(summary.bulk.slices)
+    z = np.asarray(summary.bed.z_mm)
+    below = np.flatnonzero(z < summary.bulk.surface_mm)
+    return below if below.size else np.arange(len(z))
+
+
 def slice_near(summary: BedSummary, z_mm: float) -> int:
-    """Index of the bulk slice of ``summary``'s bed whose centre is nearest ``z_mm``."""
-    bulk = np.asarray(summary.bulk.slices)
+    """Index of the bulk slice of ``summary``'s bed whose centre is nearest ``z_mm``
+    (for a stack without bulk slices, of the slices below its surface)."""
+    bulk = _panel_slices(summary)
     return int(bulk[np.argmin(np.abs(np.asarray(summary.bed.z_mm)[bulk] - z_mm))])
+
+
+SLICE_MARGIN = 0.12
+"""Margin of the slice panels beyond the widest column, as a fraction of its radius."""
+
+
+def slice_half_width_mm(beds: Sequence[Bed]) -> float:
+    """Half the side (mm) of the square every slice panel shows: the widest column's
+    radius plus :data:`SLICE_MARGIN` of it (room for the scale bar)."""
+    return (1.0 + SLICE_MARGIN) * max(float(b.radius_mm) for b in beds)
 
 
 def plot_slices(comparison: Comparison, *, title: str | None = None) -> bytes:
     """One slice of the measured bed and of each group's first repeat, side by side.
 
     The measured slice is the middle one of its bulk slices; each predicted
-    slice is the bulk slice of that bed nearest the same height. Phase
-    colours come from the perceptually uniform *cividis* map (void light,
-    solid dark), tubes grey, outside white; each panel has a scale bar.
+    slice is the bulk slice of that bed nearest the same height. Every panel
+    shows the same square in mm, centred on its bed's column axis and a
+    little wider than the widest column, so the columns appear at one scale
+    whatever frame each image has around its column (a scanned bed keeps the
+    photograph's margin, a simulated one has almost none). Phase colours
+    come from the perceptually uniform *cividis* map (void light, solid
+    dark), tubes grey, outside white; each panel has the same scale bar.
     """
     import matplotlib
     from matplotlib.patches import Patch
@@ -218,7 +248,10 @@ def plot_slices(comparison: Comparison, *, title: str | None = None) -> bytes:
         fig.subplots_adjust(left=0.02, right=0.98, bottom=0.12, top=0.86, wspace=0.06)
         axes = fig.subplots(1, n, squeeze=False)[0]
         m = comparison.measured
-        z_at = float(m.bed.z_mm[int(m.bulk.slices[len(m.bulk.slices) // 2])])
+        shown = _panel_slices(m)
+        z_at = float(m.bed.z_mm[int(shown[len(shown) // 2])])
+        half = slice_half_width_mm([s.bed for _, s in beds])
+        bar = _nice_length(2 * half)
         for ax, (name, s) in zip(axes, beds):
             bed = s.bed
             k = slice_near(s, z_at)
@@ -226,10 +259,13 @@ def plot_slices(comparison: Comparison, *, title: str | None = None) -> bytes:
             h, w = bed.shape[1] * dy, bed.shape[2] * dx
             ax.imshow(np.asarray(bed.phase[k]), cmap=cmap, vmin=-0.5, vmax=3.5, interpolation="nearest",
                       extent=(0, w, h, 0))
-            bar = _nice_length(w)
-            x0, y0 = 0.05 * w, 0.95 * h
+            cy, cx = bed.axis_yx_mm
+            ax.set_xlim(cx - half, cx + half)
+            ax.set_ylim(cy + half, cy - half)
+            ax.set_facecolor("white")
+            x0, y0 = cx - 0.9 * half, cy + 0.9 * half
             ax.plot([x0, x0 + bar], [y0, y0], color="black", linewidth=3, solid_capstyle="butt")
-            ax.text(x0 + bar / 2, y0 - 0.02 * h, f"{bar:g} mm", ha="center", va="bottom", fontsize=9,
+            ax.text(x0 + bar / 2, y0 - 0.04 * half, f"{bar:g} mm", ha="center", va="bottom", fontsize=9,
                     bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.0})
             ax.set_title(f"{name}\nz = {bed.z_mm[k]:.1f} mm", fontsize=10)
             ax.set_xticks([])

@@ -17,6 +17,7 @@ from ._ensemble import (SEED_RULE, EnsembleError, EnsembleResult, RepeatResult, 
 from ._mesh_shapes import (SHAPE_FACTORIES, MeshShape, ShapeFileError, mesh_occupancy, mesh_shape,
                            raschig_ring, raschig_ring_mesh, shape_surface_from_description,
                            template_shape, trilobe, trilobe_area_mm2, trilobe_mesh)
+from ._estimate import PackEstimate, check_memory, estimate_pack, memory_limit_bytes
 from ._pack import (SETTLING_CRITERION, CheckpointError, Progress, available_cores,
                     default_threads, limit_threads, pack)
 from ._shapes import Cylinder, Shape, Sphere, TemplateShape, voxelise
@@ -30,6 +31,7 @@ from ._spec import (
 __all__ = [
     "pack", "Progress", "CheckpointError", "SETTLING_CRITERION", "default_threads",
     "available_cores", "limit_threads",
+    "estimate_pack", "PackEstimate", "check_memory", "memory_limit_bytes",
     "load_spec", "spec_path", "spec_from_dict", "spec_to_dict", "spec_with", "SpecError", "SpecWarning",
     "BedSpec", "ColumnSpec", "TubeSpec", "ParticleSpec", "LatticeSpec", "PourSpec",
     "SettleSpec", "MotionSpec", "DigiCGPSpec", "TapSpec", "RunSpec", "FrictionSpec", "ALGORITHMS", "PROTOCOLS",

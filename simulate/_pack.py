@@ -492,7 +492,7 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
          checkpoint: str | os.PathLike | None = None,
          checkpoint_every_s: float | None = None,
          resume: bool = False,
-         threads: int | None = None) -> Bed:
+         threads: int | None = None, memory_check: bool = True) -> Bed:
     """Pack a bed with DigiPac or DigiCGP on a voxel lattice.
 
     The column, its floor and its tubes are static obstacles on an isotropic
@@ -559,6 +559,10 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
         :func:`simulate._kernels.run_sweeps`). Repeats of an ensemble run on
         processes (:func:`run_ensemble`), each with ``threads`` threads, so
         ``jobs * threads`` should not exceed the cores.
+    memory_check : bool
+        Refuse, before allocating, a run whose estimated memory
+        (:func:`simulate.estimate_pack`) exceeds what the machine has
+        (default); False tries anyway.
 
     Returns
     -------
@@ -571,7 +575,8 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
     Raises
     ------
     SpecError
-        Unknown algorithm or bad seed.
+        Unknown algorithm or bad seed, or more memory needed than the
+        machine has (``memory_check``).
     CheckpointError
         ``resume`` with a checkpoint of another run.
 
@@ -597,6 +602,10 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
     if algorithm not in ALGORITHMS:
         raise SpecError(f"{spec.source}: algorithm = {algorithm!r}: must be one of {ALGORITHMS}")
     seed, words = _seed_words(spec.run.seed if rng is None else rng)
+    if memory_check:
+        from ._estimate import check_memory
+
+        check_memory(spec)
     run = _Run(spec, algorithm, words)
     run.threads = _check_threads(threads, run)
     meta = run.meta(seed if seed is not None else [int(v) for v in words])

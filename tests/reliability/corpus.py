@@ -328,6 +328,13 @@ SPEC_CASES = [
           ("tubes[1]",), r"overlaps tubes\[0\]"),
     _spec("spec-pellet-wider-than-column", _put("particle", "diameter_mm", 45.0),
           ("particle.diameter_mm",), r"does not fit"),
+    _spec("spec-disc-wider-than-column",
+          lambda s: s["particle"].update(diameter_mm=45.0, length_mm=4.0),
+          ("particle.diameter_mm",), r"at least 45 mm .*does not fit the 40 mm column"),
+    _spec("spec-ring-wider-than-column",
+          lambda s: s["particle"].update(shape="raschig_ring", diameter_mm=44.0,
+                                         inner_diameter_mm=30.0, length_mm=4.0),
+          ("particle.diameter_mm",), r"does not fit the 40 mm column"),
     _spec("spec-unknown-algorithm", _put("run", "algorithm", "digipack"), ("run.algorithm",),
           r"must be one of"),
     _spec("spec-unknown-shape", _put("particle", "shape", "banana"), ("particle.shape",),
@@ -339,7 +346,7 @@ SPEC_CASES = [
           ("motion.rebound_probability",), r"probability"),
     _spec("spec-missing-file", None, (), r"no such file", name="absent.toml"),
     _spec("spec-resume-damaged-checkpoint", lambda s: None, (".tif.ckpt.npz",),
-          r"not a readable checkpoint", extra=("--resume",), names_spec=False,
+          r"not a readable checkpoint", extra=("--resume", "--quiet"), names_spec=False,
           beside_out=lambda out: Path(f"{out}.ckpt.npz").write_bytes(b"PK\x03\x04 cut short")),
     _spec("spec-set-unknown-parameter", lambda s: None, ("nonsense",), r"unknown parameter",
           extra=("--set", "nonsense=1")),
@@ -566,5 +573,78 @@ OUTPUT_CASES = [
 ]
 
 
-ALL_CASES: list[Case] = [*BED_CASES, *SPEC_CASES, *IMAGE_CASES, *OUTPUT_CASES]
+# ---------------------------------------------------------------- late failures
+# Each command starts its work and writes part of its output before it fails: a later
+# repeat meets a damaged checkpoint, or a file it writes last is blocked by a folder of
+# that name. Exit 2, one line, and the folders must hold exactly what they held before
+# (the files the command had already written removed again).
+
+def _blocked(name: str) -> Callable[[Path], None]:
+    """Put a folder where a command writes the file ``name`` inside its ``--out`` folder."""
+    def make(out: Path) -> None:
+        (out / name).mkdir(parents=True, exist_ok=True)
+    return make
+
+
+def _tiny_spec(folder: Path) -> Path:
+    """A bed that packs in a fraction of a second and has bulk slices: 16 mm column, 4 mm cylinders."""
+    spec = good_spec()
+    spec["column"] = {"diameter_mm": 16.0, "fill_height_mm": 9.0}
+    del spec["tubes"]
+    spec["pour"] = {"batch_size": 10}
+    path = folder / "tiny.toml"
+    path.write_text(toml_text(spec))
+    return path
+
+
+def _late_second_repeat(folder: Path) -> Setup:
+    """Repeat 0 packs and is written; repeat 1 resumes from a damaged checkpoint."""
+    def damaged_second_checkpoint(out: Path) -> None:
+        Path(f"{out.with_name(f'{out.stem}_r1{out.suffix}')}.ckpt.npz").write_bytes(b"PK\x03\x04 cut")
+    return Setup([Run(["simulate", str(_tiny_spec(folder)), "--quiet", "--repeats", "2", "--resume"],
+                      "file", damaged_second_checkpoint)],
+                 ("_r1.tif.ckpt.npz",), r"not a readable checkpoint")
+
+
+def _late_render(folder: Path) -> Setup:
+    """Every section image is written, then truth.json is blocked."""
+    bed = write_bed(folder / "bed.tif", good_bed())
+    return Setup([Run(["render", str(bed), "--quiet", "--image-px", "64"], "dir",
+                      _blocked("truth.json"))], ("truth.json",), r"is a folder")
+
+
+def _late_compare(folder: Path) -> Setup:
+    """The report and the tables are written, then summary.json is blocked."""
+    measured = write_bed(folder / "measured.tif", good_bed())
+    predicted = write_bed(folder / "predicted.tif", good_bed().replace(source="digicgp"))
+    return Setup([Run(["compare", "--measured", str(measured), "--predicted", str(predicted)],
+                      "dir", _blocked("summary.json"))], ("summary.json",), r"is a folder")
+
+
+def _late_sweep(folder: Path) -> Setup:
+    """Both points are packed and the tables written, then summary.json is blocked."""
+    return Setup([Run(["sweep", str(_tiny_spec(folder)), "--param", "pour.batch_size=10,20",
+                       "--repeats", "1", "--quiet"], "dir", _blocked("summary.json"))],
+                 ("summary.json",), r"is a folder")
+
+
+def _late_scan_qa(folder: Path) -> Setup:
+    """The QA overlays, montage and table are written, then qa.json is blocked."""
+    sections = write_sections(folder)
+    qa = folder / "qa"
+    (qa / "qa.json").mkdir(parents=True)
+    return Setup([Run(["scan", str(sections), *SCAN_OPTIONS, "--qa", str(qa)], "file")],
+                 ("qa.json",), r"is a folder")
+
+
+LATE_CASES = [
+    Case("late-simulate-second-repeat", _late_second_repeat, ("simulate",)),
+    Case("late-render-truth-blocked", _late_render, ("render",)),
+    Case("late-compare-summary-blocked", _late_compare, ("compare",)),
+    Case("late-sweep-summary-blocked", _late_sweep, ("sweep",)),
+    Case("late-scan-qa-blocked", _late_scan_qa, ("scan",)),
+]
+
+
+ALL_CASES: list[Case] = [*BED_CASES, *SPEC_CASES, *IMAGE_CASES, *OUTPUT_CASES, *LATE_CASES]
 """Every corpus case, in the order the tests list them."""
