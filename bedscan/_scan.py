@@ -17,6 +17,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Literal, Sequence
 
@@ -134,6 +135,52 @@ def scan(sections: str | os.PathLike | Sequence[str | os.PathLike] | np.ndarray 
     >>> bed.shape, bed.source
     ((3, 256, 256), 'measured')
     """
+    _check_arguments(particle_mm=particle_mm, column_mm=column_mm, slice_mm=slice_mm, n_tubes=n_tubes,
+                     tube_mm=tube_mm, threshold=threshold, solid=solid, qa_delta=qa_delta)
+    n_tubes = int(n_tubes)
+    where = str(sections) if isinstance(sections, (str, os.PathLike)) else "sections"
+    secs = sections if isinstance(sections, Sections) else load_sections(sections)
+    geo = [img if img.ndim == 2 else img.mean(axis=2, dtype=np.float32) for img in secs.images]
+
+    def label(k: int) -> str:
+        return f"{secs.names[k]} (slice {secs.numbers[k]})"
+
+    walls = _fit_walls(geo, label, progress)
+    pixel_mm = column_mm / (2.0 * walls.r_med)
+    tube_r = tube_mm / 2.0 / pixel_mm
+    tubes = _find_tubes(geo, walls, secs.shape, n_tubes, tube_r, tube_mm=tube_mm, where=where,
+                        register_rotation=register_rotation, progress=progress)
+    seg = _segment_stack(secs, walls, tubes, tube_r, pixel_mm, label, where, threshold=threshold,
+                         solid=solid, denoise_px=denoise_px,
+                         illumination_degree=illumination_degree, min_feature_mm=min_feature_mm,
+                         qa_delta=qa_delta, keep_qa=qa_dir is not None, progress=progress)
+    parameters = {"column_mm": float(column_mm), "slice_mm": float(slice_mm), "n_tubes": n_tubes,
+                  "tube_mm": float(tube_mm), "particle_mm": float(particle_mm),
+                  "threshold": None if threshold is None else float(threshold), "solid": solid,
+                  "qa_delta": float(qa_delta), "denoise_px": float(denoise_px),
+                  "illumination_degree": int(illumination_degree),
+                  "min_feature_mm": float(min_feature_mm), "register_rotation": bool(register_rotation)}
+    provenance = _provenance(secs, parameters, walls, tubes, seg, pixel_mm, tube_r)
+    c_ref = walls.c_ref  # the registered frame's axis
+    bed = Bed(seg.phase, spacing_mm=(float(slice_mm), pixel_mm, pixel_mm),
+              axis_yx_mm=((c_ref[0] + 0.5) * pixel_mm, (c_ref[1] + 0.5) * pixel_mm),
+              radius_mm=column_mm / 2.0,
+              inserts_mm=[((ty + 0.5) * pixel_mm, (tx + 0.5) * pixel_mm, tube_mm / 2.0)
+                          for ty, tx in tubes.centres_ref],
+              particle_diameter_mm=float(particle_mm), source="measured", provenance=provenance)
+    sensitivity, per_slice = _sensitivity(bed, seg.phase_minus, seg.phase_plus, qa_delta)
+    provenance["threshold_sensitivity"] = sensitivity
+    if qa_dir is not None:
+        write_qa(Path(qa_dir), bed, seg.qa_images, seg.records, {**sensitivity, **per_slice},
+                 progress=progress)
+    log.info("scanned %d slices: %.5f mm/px, %d tubes, %d flagged slices", len(secs), pixel_mm,
+             n_tubes, sum(1 for f in walls.flags if f))
+    return bed
+
+
+def _check_arguments(*, particle_mm: float, column_mm: float, slice_mm: float, n_tubes: int,
+                     tube_mm: float, threshold: float | None, solid: str, qa_delta: float) -> None:
+    """Raise :class:`ScanError` for a scan argument out of its range; return nothing."""
     for name, value in (("particle_mm", particle_mm), ("column_mm", column_mm),
                         ("slice_mm", slice_mm), ("tube_mm", tube_mm)):
         if not isinstance(value, (int, float, np.integer, np.floating)) or not np.isfinite(value) or value <= 0:
@@ -146,17 +193,62 @@ def scan(sections: str | os.PathLike | Sequence[str | os.PathLike] | np.ndarray 
         raise ScanError(f"threshold must be a finite number, got {threshold!r}")
     if not 0 <= qa_delta < 0.5:
         raise ScanError(f"qa_delta must be in [0, 0.5), got {qa_delta!r}")
-    n_tubes = int(n_tubes)
-    where = str(sections) if isinstance(sections, (str, os.PathLike)) else "sections"
-    secs = sections if isinstance(sections, Sections) else load_sections(sections)
-    n = len(secs)
-    shape = secs.shape
-    h, w = shape
-    geo = [img if img.ndim == 2 else img.mean(axis=2, dtype=np.float32) for img in secs.images]
 
-    def label(k: int) -> str:
-        return f"{secs.names[k]} (slice {secs.numbers[k]})"
 
+@dataclass
+class _Walls:
+    """The column wall on every slice and its consensus (pixels, (y, x))."""
+
+    fits: list[CircleFit]
+    """Per slice: the centre refitted at the median radius (the free fit where that failed)."""
+    free_fits: list[CircleFit]
+    """Per slice: the fit with a free radius."""
+    centres: np.ndarray
+    """``(P, 2)`` wall centres of ``fits``."""
+    flags: list[list[str]]
+    """Per slice: the names of the checks it failed (the later stages add theirs)."""
+    r_med: float
+    r_mad: float
+    rms_med: float
+    c_ref: tuple[float, float]
+    """Median wall centre: the registered frame's axis."""
+
+
+@dataclass
+class _Tubes:
+    """The tubes: consensus centres in the registered frame, per-slice fits and rotations."""
+
+    centres_ref: list[tuple[float, float]]
+    scores: list[float]
+    rotations: np.ndarray
+    """``(P,)`` per-slice rotation (radians) undone in the registration."""
+    px: np.ndarray
+    """``(P, n_tubes, 2)`` per-slice tube centres in the slice's own frame (NaN: no fit)."""
+
+
+@dataclass
+class _Segmentation:
+    """Phase planes at the threshold and at threshold -+ delta, with per-slice records."""
+
+    phase: np.ndarray
+    phase_minus: np.ndarray
+    phase_plus: np.ndarray
+    records: list[dict[str, Any]]
+    qa_images: list[np.ndarray]
+    weights: np.ndarray
+    """Colour projection weights (``[1.0]`` for grey images)."""
+
+
+def _fit_walls(geo: list[np.ndarray], label: Callable[[int], str],
+               progress: ProgressFn | None) -> _Walls:
+    """Fit the column wall on every grey slice of ``geo``; return the fits and their consensus.
+
+    Each slice gets a coarse gradient Hough circle refined to sub-pixel, then
+    its centre refitted at the stack's median radius; slices that disagree
+    with the consensus (median + MAD) are flagged. Raises :class:`ScanError`
+    (naming the slice by ``label(k)``) where a slice shows no wall.
+    """
+    n = len(geo)
     # 1. the wall on every slice
     fits: list[CircleFit] = []
     smooth_px: list[float] = []
@@ -208,9 +300,27 @@ def scan(sections: str | os.PathLike | Sequence[str | os.PathLike] | np.ndarray 
             flags[k].append("wall-partial")
         if dev[k] > max(d_med + 5.0 * d_mad, 3.0 + d_med):
             flags[k].append("wall-centre")
-    pixel_mm = column_mm / (2.0 * r_med)
-    tube_r = tube_mm / 2.0 / pixel_mm
     c_ref = (float(c_med[0]), float(c_med[1]))
+    return _Walls(fits=fits, free_fits=free_fits, centres=centres, flags=flags, r_med=r_med,
+                  r_mad=r_mad, rms_med=rms_med, c_ref=c_ref)
+
+
+def _find_tubes(geo: list[np.ndarray], walls: _Walls, shape: tuple[int, int], n_tubes: int,
+                tube_r: float, *, tube_mm: float, where: str, register_rotation: bool,
+                progress: ProgressFn | None) -> _Tubes:
+    """Find ``n_tubes`` tubes of radius ``tube_r`` px; return their centres and the slice rotations.
+
+    The candidates come from a ring template on the wall-aligned mean
+    gradient and are kept by their edge coverage; the kept ones are fitted
+    on every slice, which gives the per-slice rotation (when
+    ``register_rotation``) and the consensus centres in the registered frame.
+    Adds the tube and rotation flags to ``walls.flags``. Raises
+    :class:`ScanError` (naming ``where``) when the count differs from ``n_tubes``.
+    """
+    n = len(geo)
+    h, w = shape
+    fits, centres, flags = walls.fits, walls.centres, walls.flags
+    r_med, c_ref = walls.r_med, walls.c_ref
 
     # 2. tubes: ring template on the wall-aligned mean gradient, then per slice
     tubes_ref: list[tuple[float, float]] = []
@@ -288,6 +398,30 @@ def scan(sections: str | os.PathLike | Sequence[str | os.PathLike] | np.ndarray 
         tubes_ref = [(float(a), float(b)) for a, b in cons]
         if progress is not None:
             progress("tubes", n, n)
+    return _Tubes(centres_ref=tubes_ref, scores=tube_scores, rotations=rotations, px=tube_px)
+
+
+def _segment_stack(secs: Sections, walls: _Walls, tubes: _Tubes, tube_r: float, pixel_mm: float,
+                   label: Callable[[int], str], where: str, *, threshold: float | None,
+                   solid: str, denoise_px: float, illumination_degree: int,
+                   min_feature_mm: float, qa_delta: float, keep_qa: bool,
+                   progress: ProgressFn | None) -> _Segmentation:
+    """Register every slice and segment it inside the packing space; return the phase planes.
+
+    Colour images are first projected to grey (weights from samples of the
+    packing space); each slice is shifted onto ``walls.c_ref`` and turned by
+    ``tubes.rotations``, then thresholded (:func:`segment_slice`). Returns
+    the phases at the threshold and at threshold -+ ``qa_delta``, the
+    per-slice records and, when ``keep_qa``, the QA grey images. Adds the
+    ``one-phase`` flag to ``walls.flags``; raises :class:`ScanError` where no
+    packing space is left or a slice cannot be segmented.
+    """
+    n = len(secs)
+    shape = secs.shape
+    h, w = shape
+    fits, free_fits, centres, flags = walls.fits, walls.free_fits, walls.centres, walls.flags
+    r_med, c_ref = walls.r_med, walls.c_ref
+    tubes_ref, rotations, tube_px = tubes.centres_ref, tubes.rotations, tubes.px
     tubes_full = [(ty, tx, tube_r) for ty, tx in tubes_ref]
 
     # 3. colour projection and segmentation in the registered frame
@@ -345,47 +479,38 @@ def scan(sections: str | os.PathLike | Sequence[str | os.PathLike] | np.ndarray 
             "threshold": seg.threshold, "delta": seg.delta, "level_void": seg.level_void,
             "level_solid": seg.level_solid, "illumination_range": list(seg.illumination_range),
             "flags": flags[k]})
-        if qa_dir is not None:
+        if keep_qa:
             qa_images.append(np.clip(seg.corrected / max(seg.level_solid * 1.3, 1e-3) * 255, 0, 255)
                              .astype(np.uint8) if np.isfinite(seg.level_solid) else
                              np.clip(seg.corrected * 255, 0, 255).astype(np.uint8))
         if progress is not None:
             progress("segment", k + 1, n)
 
-    parameters = {"column_mm": float(column_mm), "slice_mm": float(slice_mm), "n_tubes": n_tubes,
-                  "tube_mm": float(tube_mm), "particle_mm": float(particle_mm),
-                  "threshold": None if threshold is None else float(threshold), "solid": solid,
-                  "qa_delta": float(qa_delta), "denoise_px": float(denoise_px),
-                  "illumination_degree": int(illumination_degree),
-                  "min_feature_mm": float(min_feature_mm), "register_rotation": bool(register_rotation)}
+    return _Segmentation(phase=phase, phase_minus=phase_minus, phase_plus=phase_plus,
+                         records=records, qa_images=qa_images, weights=weights)
+
+
+def _provenance(secs: Sections, parameters: dict[str, Any], walls: _Walls, tubes: _Tubes,
+                seg: _Segmentation, pixel_mm: float, tube_r: float) -> dict[str, Any]:
+    """Return the scan's provenance: software, ``parameters``, input SHA-256s, wall, tubes,
+    colour weights, threshold mode and the per-slice records (the threshold
+    sensitivity is added once the bed exists)."""
+    h, w = secs.shape
     provenance: dict[str, Any] = {
         "software": "bedscan", "version": __version__, "command": "scan",
         "parameters": parameters,
         "inputs": [{"file": nm, "number": int(num), "sha256": dg}
                    for nm, num, dg in zip(secs.names, secs.numbers, secs.sha256)],
         "image_shape": [h, w], "pixel_mm": pixel_mm,
-        "wall": {"radius_px": r_med, "radius_mad_px": r_mad, "centre_px": list(c_ref),
-                 "rms_px_median": rms_med},
+        "wall": {"radius_px": walls.r_med, "radius_mad_px": walls.r_mad, "centre_px": list(walls.c_ref),
+                 "rms_px_median": walls.rms_med},
         "tubes": [{"cy_px": ty, "cx_px": tx, "r_px": tube_r, "score": sc}
-                  for (ty, tx), sc in zip(tubes_ref, tube_scores)],
-        "colour_weights": [float(v) for v in weights],
-        "threshold_mode": "automatic (midpoint of phase levels)" if threshold is None else "manual",
-        "slices": records,
+                  for (ty, tx), sc in zip(tubes.centres_ref, tubes.scores)],
+        "colour_weights": [float(v) for v in seg.weights],
+        "threshold_mode": "automatic (midpoint of phase levels)" if parameters["threshold"] is None else "manual",
+        "slices": seg.records,
     }
-    bed = Bed(phase, spacing_mm=(float(slice_mm), pixel_mm, pixel_mm),
-              axis_yx_mm=((c_ref[0] + 0.5) * pixel_mm, (c_ref[1] + 0.5) * pixel_mm),
-              radius_mm=column_mm / 2.0,
-              inserts_mm=[((ty + 0.5) * pixel_mm, (tx + 0.5) * pixel_mm, tube_mm / 2.0)
-                          for ty, tx in tubes_ref],
-              particle_diameter_mm=float(particle_mm), source="measured", provenance=provenance)
-    sensitivity, per_slice = _sensitivity(bed, phase_minus, phase_plus, qa_delta)
-    provenance["threshold_sensitivity"] = sensitivity
-    if qa_dir is not None:
-        write_qa(Path(qa_dir), bed, qa_images, records, {**sensitivity, **per_slice},
-                 progress=progress)
-    log.info("scanned %d slices: %.5f mm/px, %d tubes, %d flagged slices", n, pixel_mm, n_tubes,
-             sum(1 for f in flags if f))
-    return bed
+    return provenance
 
 
 def _tube_coverage(geo: list[np.ndarray], fits: list[CircleFit], centres: np.ndarray,
