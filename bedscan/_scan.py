@@ -249,7 +249,6 @@ def _fit_walls(geo: list[np.ndarray], label: Callable[[int], str],
     (naming the slice by ``label(k)``) where a slice shows no wall.
     """
     n = len(geo)
-    # 1. the wall on every slice
     fits: list[CircleFit] = []
     smooth_px: list[float] = []
     for k in range(n):
@@ -322,7 +321,6 @@ def _find_tubes(geo: list[np.ndarray], walls: _Walls, shape: tuple[int, int], n_
     fits, centres, flags = walls.fits, walls.centres, walls.flags
     r_med, c_ref = walls.r_med, walls.c_ref
 
-    # 2. tubes: ring template on the wall-aligned mean gradient, then per slice
     tubes_ref: list[tuple[float, float]] = []
     tube_scores: list[float] = []
     rotations = np.zeros(n)
@@ -424,7 +422,6 @@ def _segment_stack(secs: Sections, walls: _Walls, tubes: _Tubes, tube_r: float, 
     tubes_ref, rotations, tube_px = tubes.centres_ref, tubes.rotations, tubes.px
     tubes_full = [(ty, tx, tube_r) for ty, tx in tubes_ref]
 
-    # 3. colour projection and segmentation in the registered frame
     pack, tube_mask = packing_masks(shape, c_ref, r_med, tubes_full)
     stats_mask, _ = packing_masks(shape, c_ref, r_med, tubes_full, margin_px=3.0)
     if not stats_mask.any():
