@@ -11,6 +11,7 @@ _EXPORT = ("ExportError", "PelletSurfaces", "container_surfaces", "export_stl", 
            "read_poses", "voxel_surface", "write_poses", "write_stl")
 _LOAD = ("ScanError", "Sections", "load_sections")
 _RENDER = ("RenderTruth", "render")
+_STYLES = ("RANDOM_RANGES", "STYLES", "Style", "get_style", "random_style", "style_names")
 _SYNTHETIC = ("cylinder_bed", "procedural_bed")
 _PELLETS = ("PELLET_COLUMNS", "ParticleMatch", "SegmentError", "axis_quaternions", "match_particles",
             "segment")
@@ -18,7 +19,8 @@ _PELLETS_QA = ("write_segment_qa",)
 _PICTURE = ("PictureError", "picture", "picture_png", "pictures_side_by_side", "write_picture")
 
 __all__ = ["__version__", "scan", "render", "ScanError", "Sections", "load_sections",
-           "RenderTruth", "procedural_bed", "cylinder_bed",
+           "RenderTruth", "Style", "STYLES", "RANDOM_RANGES", "get_style", "random_style", "style_names",
+           "procedural_bed", "cylinder_bed",
            "export_stl", "pellet_surfaces", "container_surfaces", "voxel_surface",
            "write_stl", "write_poses", "read_poses", "PelletSurfaces", "ExportError",
            "segment", "SegmentError", "PELLET_COLUMNS", "match_particles", "ParticleMatch",
@@ -35,6 +37,8 @@ def __getattr__(name: str):
         from . import _load as module
     elif name in _RENDER:
         from . import _render as module
+    elif name in _STYLES:
+        from . import _styles as module
     elif name == "scan":
         from . import _scan as module
     elif name in _SYNTHETIC:

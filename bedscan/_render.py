@@ -14,6 +14,7 @@ geometry that :func:`bedscan.scan` recovers; the phase truth is the bed.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
@@ -27,6 +28,7 @@ import numpy as np
 
 from compare import INSERT, OUTSIDE, Bed, BedscanError, __version__, atomic_path
 
+from ._styles import Style, get_style
 
 __all__ = ["render", "RenderTruth", "TRUTH_FILE", "PALETTE"]
 
@@ -36,14 +38,8 @@ TRUTH_FILE = "truth.json"
 """Name of the truth record written next to the rendered images."""
 
 PALETTE: dict[str, tuple[float, float, float]] = {
-    "resin": (0.62, 0.42, 0.17),
-    "lead": (0.70, 0.71, 0.73),
-    "wall": (0.25, 0.26, 0.28),
-    "background": (0.07, 0.07, 0.08),
-    "tube_wall": (0.20, 0.20, 0.22),
-    "tube_inside": (0.50, 0.33, 0.13),
-}
-"""Linear RGB (0..1) of every material in a rendered section."""
+    k: v for k, v in Style().palette().items() if k != "bubble"}
+"""Linear RGB (0..1) of every material in a section of the default style."""
 
 _CLASSES = ("resin", "lead", "wall", "background", "tube_wall", "tube_inside")
 
@@ -141,11 +137,14 @@ def _illumination(rng: np.random.Generator, shape: tuple[int, int], amount: floa
 
 
 def render(bed: Bed, out_dir: str | os.PathLike, *, rng: int | np.random.Generator | None = None,
-           pixel_mm: float | None = None, image_px: int = 512, fill: float = 0.88,
-           fmt: Literal["jpeg", "png"] = "jpeg", quality: int = 92, blur_px: float = 1.0,
-           noise: float = 0.02, illumination: float = 0.2, shift_px: float = 4.0,
-           rotation_deg: float = 1.0, texture: float = 1.0, highlights: float = 1.0,
-           wall_mm: float = 8.0, tube_wall_mm: float = 1.0, supersample: int = 3,
+           style: str | Style = "default", pixel_mm: float | None = None,
+           image_px: int | None = None, fill: float | None = None,
+           fmt: Literal["jpeg", "png"] = "jpeg", quality: int | None = None,
+           blur_px: float | None = None, noise: float | None = None,
+           illumination: float | None = None, shift_px: float | None = None,
+           rotation_deg: float | None = None, texture: float | None = None,
+           highlights: float | None = None, wall_mm: float | None = None,
+           tube_wall_mm: float | None = None, supersample: int = 3,
            prefix: str = "section_", first_number: int = 1,
            progress: Callable[[str, int, int], None] | None = None) -> RenderTruth:
     """Render photograph-like section images of every slice of a bed.
@@ -158,11 +157,17 @@ def render(bed: Bed, out_dir: str | os.PathLike, *, rng: int | np.random.Generat
         Folder for the images and ``truth.json`` (created if missing).
     rng : int, Generator or None
         Seed of every random draw (shifts, rotations, textures, noise).
+    style : str or Style, optional
+        The look (:data:`bedscan.STYLES`: ``default``, ``white-pvc``,
+        ``clear-resin``, ...), ``"random"`` (every appearance parameter drawn
+        from :data:`bedscan.RANDOM_RANGES` with ``rng``, which must then be an
+        int) or a :class:`bedscan.Style`. The keyword arguments below default
+        to the style's values and override them when given.
     pixel_mm : float, optional
         Image pixel size; default: the column diameter spans ``fill`` of
         ``image_px`` (0.1776 mm for an 80 mm column at 512 px).
     image_px : int, optional
-        Width and height of the images (default 512, as the paper).
+        Width and height of the images (default style: 512, as the paper).
     fill : float, optional
         Share of the image the column diameter spans when ``pixel_mm`` is None.
     fmt : {"jpeg", "png"}, optional
@@ -211,6 +216,19 @@ def render(bed: Bed, out_dir: str | os.PathLike, *, rng: int | np.random.Generat
     """
     if not isinstance(bed, Bed):
         raise TypeError(f"render expects a Bed, got {type(bed).__name__}")
+    seed_value = int(rng) if isinstance(rng, (int, np.integer)) else None
+    try:
+        st = get_style(style, seed=seed_value)
+    except ValueError as exc:
+        raise BedscanError(str(exc)) from None
+    over = {k: v for k, v in (("image_px", image_px), ("fill", fill), ("quality", quality),
+                              ("blur_px", blur_px), ("noise", noise),
+                              ("illumination", illumination), ("shift_px", shift_px),
+                              ("rotation_deg", rotation_deg), ("texture", texture),
+                              ("highlights", highlights), ("wall_mm", wall_mm),
+                              ("tube_wall_mm", tube_wall_mm)) if v is not None}
+    st = dataclasses.replace(st, **over) if over else st
+    image_px, fill, quality = st.image_px, st.fill, st.quality
     if fmt not in ("jpeg", "png"):
         raise BedscanError(f"fmt must be 'jpeg' or 'png', got {fmt!r}")
     if int(image_px) != image_px or image_px < 32:
@@ -219,10 +237,9 @@ def render(bed: Bed, out_dir: str | os.PathLike, *, rng: int | np.random.Generat
         raise BedscanError(f"quality must be 1..100, got {quality!r}")
     if int(supersample) != supersample or supersample < 1:
         raise BedscanError(f"supersample must be a positive integer, got {supersample!r}")
-    for name, value in (("blur_px", blur_px), ("noise", noise), ("illumination", illumination),
-                        ("shift_px", shift_px), ("rotation_deg", rotation_deg),
-                        ("texture", texture), ("highlights", highlights), ("wall_mm", wall_mm),
-                        ("tube_wall_mm", tube_wall_mm)):
+    for name in ("blur_px", "noise", "illumination", "shift_px", "rotation_deg", "texture",
+                 "highlights", "wall_mm", "tube_wall_mm", "vignetting", "glare", "lathe", "bubbles"):
+        value = getattr(st, name)
         if not np.isfinite(value) or value < 0:
             raise BedscanError(f"{name} must be a finite number >= 0, got {value!r}")
     if pixel_mm is None:
@@ -234,34 +251,37 @@ def render(bed: Bed, out_dir: str | os.PathLike, *, rng: int | np.random.Generat
     pixel_mm = float(pixel_mm)
     image_px = int(image_px)
     supersample = int(supersample)
-    seed_value = int(rng) if isinstance(rng, (int, np.integer)) else None
+    shift_px, rotation_deg = st.shift_px, st.rotation_deg
     rng_g = np.random.default_rng(rng)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    # the stack's fixed lighting (glare spot) comes from its own stream, so a style without
+    # glare draws exactly what the renderer always drew
+    glare_at = np.random.default_rng([seed_value or 0, 0x61A2E]).uniform(-0.35, 0.35, 2)
 
     n_z = bed.shape[0]
     shifts = rng_g.uniform(-shift_px, shift_px, (n_z, 2))
     rotations = rng_g.uniform(-rotation_deg, rotation_deg, n_z)
     slice_seeds = rng_g.integers(0, 2 ** 63, n_z)
-    centre0 = np.array([(image_px - 1) / 2.0, (image_px - 1) / 2.0])
+    centre0 = np.array([(image_px - 1) / 2.0 + st.offset[0] * image_px,
+                        (image_px - 1) / 2.0 + st.offset[1] * image_px])
     ext = "jpg" if fmt == "jpeg" else "png"
     files, centres, inserts_px = [], [], []
     params = {"pixel_mm": pixel_mm, "image_px": image_px, "fmt": fmt, "quality": int(quality),
-              "blur_px": float(blur_px), "noise": float(noise),
-              "illumination": float(illumination), "shift_px": float(shift_px),
-              "rotation_deg": float(rotation_deg), "texture": float(texture),
-              "highlights": float(highlights), "wall_mm": float(wall_mm),
-              "tube_wall_mm": float(tube_wall_mm), "supersample": supersample,
+              "blur_px": float(st.blur_px), "noise": float(st.noise),
+              "illumination": float(st.illumination), "shift_px": float(shift_px),
+              "rotation_deg": float(rotation_deg), "texture": float(st.texture),
+              "highlights": float(st.highlights), "wall_mm": float(st.wall_mm),
+              "tube_wall_mm": float(st.tube_wall_mm), "supersample": supersample,
               "seed": seed_value, "software": "bedscan", "version": __version__,
-              "palette": {k: list(v) for k, v in PALETTE.items()},
+              "style": st.name, "style_parameters": st.to_dict(),
+              "palette": {k: list(v) for k, v in st.palette().items()},
               "bed": {"shape": list(bed.shape), **bed.geometry()}}
     for k in range(n_z):
         centre = centre0 + shifts[k]
         theta = math.radians(rotations[k])
         image = _render_slice(bed, k, centre, theta, pixel_mm, image_px, supersample,
-                              np.random.default_rng(slice_seeds[k]), blur_px=blur_px,
-                              noise=noise, illumination=illumination, texture=texture,
-                              highlights=highlights, wall_mm=wall_mm, tube_wall_mm=tube_wall_mm)
+                              np.random.default_rng(slice_seeds[k]), st, glare_at)
         name = f"{prefix}{first_number + k:03d}.{ext}"
         bgr = np.ascontiguousarray(image[:, :, ::-1])
         with atomic_path(out_dir / name, suffix=f".{ext}") as tmp:
@@ -291,12 +311,12 @@ def render(bed: Bed, out_dir: str | os.PathLike, *, rng: int | np.random.Generat
 
 
 def _render_slice(bed: Bed, k: int, centre: np.ndarray, theta: float, pixel_mm: float,
-                  image_px: int, ss: int, rng: np.random.Generator, *, blur_px: float,
-                  noise: float, illumination: float, texture: float, highlights: float,
-                  wall_mm: float, tube_wall_mm: float) -> np.ndarray:
-    """One slice as an RGB uint8 image."""
+                  image_px: int, ss: int, rng: np.random.Generator, st: Style,
+                  glare_at: np.ndarray) -> np.ndarray:
+    """One slice as an RGB uint8 image, in the look ``st``."""
     dz, dy, dx = bed.spacing_mm
     ay, ax = bed.axis_yx_mm
+    pal = {n: np.array(v, np.float32) for n, v in st.palette().items()}
     c, s = math.cos(theta), math.sin(theta)
     sub = (np.arange(image_px * ss, dtype=np.float64) + 0.5) / ss - 0.5  # sub-sample coords (px)
     vy = ((sub - centre[0]) * pixel_mm)[:, None]
@@ -312,7 +332,7 @@ def _render_slice(bed: Bed, k: int, centre: np.ndarray, theta: float, pixel_mm: 
     outside = ph == OUTSIDE
     r2 = off_y * off_y + off_x * off_x
     cls[outside] = 2
-    cls[outside & (r2 >= np.float32((bed.radius_mm + wall_mm) ** 2))] = 3
+    cls[outside & (r2 >= np.float32((bed.radius_mm + st.wall_mm) ** 2))] = 3
     insert = ph == INSERT
     if insert.any():
         depth = np.full(ph.shape, np.inf, np.float32)
@@ -323,7 +343,7 @@ def _render_slice(bed: Bed, k: int, centre: np.ndarray, theta: float, pixel_mm: 
             d = np.minimum(d, np.hypot(oy - np.float32(y - ay), ox - np.float32(x - ax)) - np.float32(r))
         depth[iy, ix] = d
         cls[insert] = 5
-        cls[insert & (depth > -np.float32(tube_wall_mm))] = 4
+        cls[insert & (depth > -np.float32(st.tube_wall_mm))] = 4
     size = (image_px, image_px)
     cover = {}
     for n, name in enumerate(_CLASSES):
@@ -339,12 +359,12 @@ def _render_slice(bed: Bed, k: int, centre: np.ndarray, theta: float, pixel_mm: 
     lathe = lathe.reshape(size).astype(np.float32)
 
     img = np.zeros((image_px, image_px, 3), np.float32)
-    tex = texture
+    tex = st.texture
     if "lead" in cover:
         lead = cover["lead"]
         lab = _pellet_labels(bed, k, lead, map_x, map_y, ss)
         n_lab = int(lab.max()) + 1
-        bright = rng.uniform(0.9, 1.08, n_lab).astype(np.float32)
+        bright = rng.uniform(st.pellet_range[0], st.pellet_range[1], n_lab).astype(np.float32)
         # a brightness gradient across each pellet (its sheen), about its own centroid
         sheen_gy = rng.normal(0.0, 0.002, n_lab).astype(np.float32)
         sheen_gx = rng.normal(0.0, 0.002, n_lab).astype(np.float32)
@@ -355,31 +375,63 @@ def _render_slice(bed: Bed, k: int, centre: np.ndarray, theta: float, pixel_mm: 
         sheen = np.clip(sheen_gy[lab] * (yy - my[lab]) + sheen_gx[lab] * (xx - mx[lab]), -0.12, 0.12)
         grain = _smooth_noise(rng, size, 1.2)
         f_lead = bright[lab] * (1 + sheen) * (1 + 0.05 * tex * grain) * (1 + 0.03 * tex * lathe)
-        img += (lead * f_lead)[:, :, None] * np.array(PALETTE["lead"], np.float32)
-        if highlights > 0:
+        img += (lead * f_lead)[:, :, None] * pal["lead"]
+        if st.highlights > 0:
             n_spots = max(1, int(0.0012 * float(lead.sum())))
             spots = np.zeros(size, np.float32)
             ys = rng.integers(0, image_px, n_spots)
             xs = rng.integers(0, image_px, n_spots)
             spots[ys, xs] = rng.uniform(0.5, 1.0, n_spots).astype(np.float32)
             spots = cv2.GaussianBlur(spots, (0, 0), 1.5) * np.float32(2 * math.pi * 1.5 ** 2)
-            img += (0.25 * highlights * spots * lead)[:, :, None]
+            img += (0.25 * st.highlights * spots * lead)[:, :, None]
     if "resin" in cover:
         cloud = _smooth_noise(rng, size, 5.0)
-        img += (cover["resin"] * (1 + 0.04 * tex * cloud))[:, :, None] * np.array(PALETTE["resin"], np.float32)
+        img += (cover["resin"] * (1 + 0.04 * tex * cloud))[:, :, None] * pal["resin"]
     for name in ("wall", "tube_wall"):
         if name in cover:
-            img += (cover[name] * (1 + 0.03 * tex * lathe))[:, :, None] * np.array(PALETTE[name], np.float32)
+            img += (cover[name] * (1 + 0.03 * tex * lathe))[:, :, None] * pal[name]
     for name in ("background", "tube_inside"):
         if name in cover:
-            img += cover[name][:, :, None] * np.array(PALETTE[name], np.float32)
+            img += cover[name][:, :, None] * pal[name]
+    if st.bubbles > 0 and "resin" in cover:
+        img = _draw_bubbles(img, cover["resin"], rng, st, pixel_mm, pal["bubble"])
+    if st.lathe > 0:
+        img *= (1 + np.float32(st.lathe) * lathe)[:, :, None]
 
-    img *= _illumination(rng, size, illumination)[:, :, None]
-    if blur_px > 0:
-        img = cv2.GaussianBlur(img, (0, 0), blur_px)
-    if noise > 0:
-        img += rng.normal(0.0, noise, img.shape).astype(np.float32)
+    img *= _illumination(rng, size, st.illumination)[:, :, None]
+    if st.exposure > 0:
+        img *= np.float32(rng.uniform(1 - st.exposure, 1 + st.exposure))
+    if st.vignetting > 0:
+        y = np.linspace(-1.0, 1.0, image_px, dtype=np.float32)
+        img *= (1 - np.float32(st.vignetting / 2) * (y[:, None] ** 2 + y[None, :] ** 2))[:, :, None]
+    if st.glare > 0:
+        y = np.linspace(-1.0, 1.0, image_px, dtype=np.float32)
+        spot = np.exp(-((y[:, None] - glare_at[0]) ** 2 + (y[None, :] - glare_at[1]) ** 2) / (2 * 0.3 ** 2))
+        img += (np.float32(st.glare) * spot)[:, :, None]
+    if st.blur_px > 0:
+        img = cv2.GaussianBlur(img, (0, 0), st.blur_px)
+    if st.noise > 0:
+        img += rng.normal(0.0, st.noise, img.shape).astype(np.float32)
     return np.clip(np.rint(img * 255.0), 0, 255).astype(np.uint8)
+
+
+def _draw_bubbles(img: np.ndarray, resin: np.ndarray, rng: np.random.Generator, st: Style,
+                  pixel_mm: float, colour: np.ndarray) -> np.ndarray:
+    """Small round air bubbles, each wholly inside the resin (they are void, as the resin)."""
+    free = cv2.distanceTransform((resin > 0.99).astype(np.uint8), cv2.DIST_L2, 5)
+    area_mm2 = float(resin.sum()) * pixel_mm ** 2
+    n = int(rng.poisson(st.bubbles * area_mm2 / 1000.0))
+    mask = np.zeros(resin.shape, np.float32)
+    h, w = resin.shape
+    for _ in range(n):
+        r_px = 0.5 * float(rng.uniform(*st.bubble_mm)) / pixel_mm
+        y, x = float(rng.uniform(0, h - 1)), float(rng.uniform(0, w - 1))
+        if free[int(round(y)), int(round(x))] < r_px + 1.5:
+            continue
+        cv2.circle(mask, (int(round(x * 16)), int(round(y * 16))), max(1, int(round(r_px * 16))),
+                   1.0, -1, cv2.LINE_AA, 4)
+    mask = np.minimum(mask, resin)[:, :, None]
+    return img * (1 - mask) + mask * colour
 
 
 def _pellet_labels(bed: Bed, k: int, lead: np.ndarray, map_x: np.ndarray, map_y: np.ndarray,

@@ -18,20 +18,30 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("bed", metavar="BED.tif", help="bed file written by bedscan")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for the images")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--style", default="default", metavar="NAME",
+                   help="the photographs' look: " + ", ".join(_style_names()) +
+                        ", or random (every appearance parameter drawn from documented ranges "
+                        "with the seed); default: default")
     p.add_argument("--pixel-mm", type=float, default=None,
                    help="pixel size (default: column spans 88%% of the image)")
-    p.add_argument("--image-px", type=int, default=512, help="image size (default 512)")
+    p.add_argument("--image-px", type=int, default=None, help="image size (default: the style's, 512)")
     p.add_argument("--format", choices=("jpeg", "png"), default="jpeg", help="image format")
-    p.add_argument("--quality", type=int, default=92, help="JPEG quality (default 92)")
-    p.add_argument("--blur-px", type=float, default=1.0, help="lens blur sigma, px (default 1)")
-    p.add_argument("--noise", type=float, default=0.02, help="noise sigma, 0..1 (default 0.02)")
-    p.add_argument("--illumination", type=float, default=0.2,
-                   help="uneven lighting strength (default 0.2)")
-    p.add_argument("--shift-px", type=float, default=4.0, help="largest slice shift, px (default 4)")
-    p.add_argument("--rotation-deg", type=float, default=1.0,
-                   help="largest slice rotation, degrees (default 1)")
+    p.add_argument("--quality", type=int, default=None, help="JPEG quality (default: the style's, 92)")
+    p.add_argument("--blur-px", type=float, default=None, help="lens blur sigma, px (default: the style's)")
+    p.add_argument("--noise", type=float, default=None, help="noise sigma, 0..1 (default: the style's)")
+    p.add_argument("--illumination", type=float, default=None,
+                   help="uneven lighting strength (default: the style's)")
+    p.add_argument("--shift-px", type=float, default=None, help="largest slice shift, px (default: the style's)")
+    p.add_argument("--rotation-deg", type=float, default=None,
+                   help="largest slice rotation, degrees (default: the style's)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(run=run)
+
+
+def _style_names() -> list[str]:
+    from bedscan import style_names
+
+    return style_names()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -39,10 +49,10 @@ def run(args: argparse.Namespace) -> int:
 
     bed = read_bed(args.bed)
     with stage_progress("render", args.quiet) as progress:
-        truth = render(bed, args.out, rng=args.seed, pixel_mm=args.pixel_mm,
+        truth = render(bed, args.out, rng=args.seed, style=args.style, pixel_mm=args.pixel_mm,
                        image_px=args.image_px, fmt=args.format, quality=args.quality,
                        blur_px=args.blur_px, noise=args.noise, illumination=args.illumination,
                        shift_px=args.shift_px, rotation_deg=args.rotation_deg, progress=progress)
     print(f"{args.out}: {len(truth.files)} synthetic section images at {truth.pixel_mm:.5f} mm/px "
-          f"(seed {args.seed}), truth in {truth.path}")
+          f"(style {truth.parameters['style']}, seed {args.seed}), truth in {truth.path}")
     return 0
