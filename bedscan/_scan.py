@@ -325,6 +325,10 @@ def _find_tubes(geo: list[np.ndarray], walls: _Walls, shape: tuple[int, int], n_
     tube_scores: list[float] = []
     rotations = np.zeros(n)
     tube_px = np.full((n, n_tubes, 2), np.nan)
+    if n_tubes and 2 * tube_r >= 0.9 * r_med:
+        raise ScanError(f"{where}: {n_tubes} tube(s) of {tube_mm:g} mm cannot fit the column "
+                        f"(tube diameter {2 * tube_r:.0f} px against a wall radius of {r_med:.0f} px); "
+                        "check --tube-mm / --column-mm")
     if 2 * tube_r < 0.9 * r_med:
         scale = 2 if tube_r >= 20 else 1  # keep the tube at least 10 px in radius
         acc = np.zeros((h // scale, w // scale), np.float64)

@@ -35,6 +35,19 @@ def test_wrong_tube_count_names_the_folder(stack):
         scan(stack / "sections", particle_mm=8.6, n_tubes=3, tube_mm=12)
 
 
+def test_tube_wider_than_the_column_is_refused_in_one_line(stack, capsys):
+    # 75 mm tubes: twice the radius is over 0.9 of the 80 mm column's radius
+    with pytest.raises(ScanError, match=r"1 tube\(s\) of 75 mm cannot fit the column") as err:
+        scan(stack / "sections", particle_mm=8.6, n_tubes=1, tube_mm=75)
+    assert str(stack / "sections") in str(err.value)
+    out = stack.parent / "wide_tube.tif"
+    assert main(["scan", str(stack / "sections"), "--out", str(out), "--particle-mm", "8.6",
+                 "--tubes", "1", "--tube-mm", "75"]) == 2
+    err_lines = capsys.readouterr().err.strip().splitlines()
+    assert len(err_lines) == 1 and "cannot fit the column" in err_lines[0]
+    assert not out.exists()
+
+
 def test_no_visible_wall_names_file_and_slice(stack, tmp_path):
     folder = tmp_path / "s"
     folder.mkdir()
