@@ -21,7 +21,7 @@ import numpy as np
 import tifffile
 from PIL import Image, UnidentifiedImageError
 
-from compare import BedscanError
+from compare import BedscanError, is_bed_file
 
 __all__ = ["ScanError", "Sections", "load_sections", "IMAGE_SUFFIXES", "SIDECAR_SUFFIXES"]
 
@@ -172,17 +172,6 @@ def _pages(array: np.ndarray, path: Path) -> list[np.ndarray]:
     raise ScanError(f"{path}: TIFF holds an array of shape {a.shape}, expected pages of 2-D images")
 
 
-def _is_bed_file(path: Path) -> bool:
-    """Whether ``path`` is a bedscan bed TIFF (a truth bed kept beside the images)."""
-    from compare import read_bed_header
-
-    try:
-        read_bed_header(path)
-    except BedscanError:
-        return False
-    return True
-
-
 def _folder_files(folder: Path) -> list[Path]:
     files = []
     for entry in sorted(folder.iterdir()):
@@ -195,7 +184,7 @@ def _folder_files(folder: Path) -> list[Path]:
         if suffix in SIDECAR_SUFFIXES:
             log.info("skipping side file %s", entry)
             continue
-        if suffix in (".tif", ".tiff") and _is_bed_file(entry):
+        if is_bed_file(entry):   # a truth bed kept beside the images
             log.info("skipping bed file %s", entry)
             continue
         if suffix not in IMAGE_SUFFIXES:

@@ -22,7 +22,7 @@ import os
 from pathlib import Path
 from typing import Any, Callable
 
-from compare import BedError, read_bed, read_bed_header
+from compare import is_bed_file, read_bed
 
 __all__ = ["get_reader", "read_layers"]
 
@@ -35,14 +35,8 @@ def get_reader(path: str | os.PathLike | list) -> Callable[[Any], list[LayerData
         if len(path) != 1:
             return None
         path = path[0]
-    p = Path(path)
-    if p.suffix.lower() not in (".tif", ".tiff") or not p.is_file():
-        return None
-    try:
-        read_bed_header(p)
-    except (BedError, OSError, ValueError):
-        return None   # an ordinary TIFF: another reader's job
-    return read_layers
+    # an ordinary TIFF or anything else: another reader's job
+    return read_layers if is_bed_file(path) else None
 
 
 def read_layers(path: str | os.PathLike | list) -> list[LayerData]:

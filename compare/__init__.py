@@ -15,7 +15,7 @@ from ._correlations import (VALIDITY, benyahia_oneill_2005_cylinders, benyahia_o
                             sphericity_cylinder)
 from ._errors import BedError, BedscanError
 from ._features import RadialFeature, tube_band_dp, tube_peak, wall_minimum
-from ._io import atomic_path, read_bed, read_bed_header, write_bed, write_bed_streaming
+from ._io import atomic_path, is_bed_file, read_bed, read_bed_header, write_bed, write_bed_streaming
 from ._orientation import ANGLE_EDGES_DEG, Orientation, isotropic_angle_hist, orientation
 from ._reference import Reference, data_dir, load_reference, match_reference, percent_error
 from ._report import ReportFiles, match_reference_bed, write_report
@@ -30,7 +30,7 @@ from ._writers import to_jsonable, write_csv, write_json, write_text
 __all__ = [
     "__version__",
     "Bed", "BedError", "BedscanError", "VOID", "SOLID", "OUTSIDE", "INSERT",
-    "PARTICLE_COLUMNS", "read_bed", "read_bed_header", "write_bed", "write_bed_streaming",
+    "PARTICLE_COLUMNS", "read_bed", "read_bed_header", "is_bed_file", "write_bed", "write_bed_streaming",
     "atomic_path", "to_jsonable", "write_text", "write_csv", "write_json",
     "SliceVoidage", "BulkVoidage", "RadialVoidage", "slice_voidage", "bulk_voidage",
     "radial_voidage", "free_surface_mm", "bed_metrics", "PAPER_WINDOW_MM",

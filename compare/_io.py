@@ -33,7 +33,7 @@ import tifffile
 from ._bed import Bed
 from ._errors import BedError
 
-__all__ = ["read_bed", "write_bed", "write_bed_streaming", "read_bed_header", "atomic_path", "FORMAT"]
+__all__ = ["read_bed", "write_bed", "write_bed_streaming", "read_bed_header", "is_bed_file", "atomic_path", "FORMAT"]
 
 FORMAT = "bedscan-bed/1"
 BED_JSON_TAG = 65421
@@ -269,6 +269,22 @@ def _existing_file(path: str | os.PathLike) -> Path:
     if not path.is_file():
         raise BedError(f"{path}: no such file")
     return path
+
+
+def is_bed_file(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is a bedscan bed file (a ``.tif``/``.tiff`` whose bed header reads).
+
+    Any other file, a folder or a missing path gives ``False``; used to tell
+    bed files from section images and ordinary TIFFs.
+    """
+    path = Path(path)
+    if path.suffix.lower() not in (".tif", ".tiff"):
+        return False
+    try:
+        read_bed_header(path)
+    except BedError:
+        return False
+    return True
 
 
 def read_bed_header(path: str | os.PathLike) -> dict[str, Any]:

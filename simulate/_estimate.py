@@ -23,12 +23,11 @@ import resource
 from dataclasses import dataclass
 from pathlib import Path
 
+from ._grid import XPAD
 from ._shapes import Shape, box_size
 
 __all__ = ["PackEstimate", "estimate_pack", "memory_limit_bytes", "check_memory"]
 
-#: 8-byte words per voxel row: the kernels pad each row by this many bits each side
-_XPAD = 64
 #: bytes of per-pellet state besides the row masks (rbox, anchor, quat, zmin, count, guide,
 #: force, torque, held, active, and each pellet's random stream)
 _PELLET_BYTES = 8 * (4 + 3 + 4 + 1 + 1 + 1 + 3 + 3 + 1 + 1 + 4)
@@ -120,7 +119,7 @@ def estimate_pack(spec, algorithm: str | None = None, shape: Shape | None = None
     n = int(math.ceil(spec.column.diameter_mm / h)) + 2
     layer = int(math.ceil(spec.pour.layer_dp * vpd))
     nz = int(math.ceil(spec.column.fill_height_mm / h)) + 2 * S + layer + 2 * int(vpd)
-    words = (n + 2 * _XPAD + 64) // 64
+    words = (n + 2 * XPAD + 64) // 64   # each row padded by XPAD bits each side
     area = math.pi * (0.5 * spec.column.diameter_mm) ** 2 - sum(
         math.pi * (0.5 * t.diameter_mm) ** 2 for t in spec.tubes)
     batch = spec.pour.batch_size or max(1, int(round(spec.pour.handful_mm3 / shape.volume_mm3)))

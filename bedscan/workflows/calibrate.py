@@ -53,7 +53,7 @@ import pandas as pd
 
 from compare import (PAPER_WINDOW_MM, BedscanError, atomic_path, bulk_voidage, load_reference,
                      radial_voidage, read_bed, write_json)
-from simulate import (BedSpec, executor, load_spec, pack, repeat_seeds, spec_to_dict,
+from simulate import (BedSpec, executor, load_spec, pack, repeat_seeds, spec_path, spec_to_dict,
                       spec_with)
 
 __all__ = ["CalibrationError", "Parameter", "Target", "parse_parameter", "table1_target",
@@ -112,10 +112,7 @@ def table1_target(name: str, specs_dir: str | os.PathLike | None = None) -> Targ
     if name not in ref.table1.index:
         raise CalibrationError(f"--beds {name!r}: not a Table 1 bed (known: "
                                f"{', '.join(ref.table1.index)})")
-    from compare import data_dir
-
-    folder = Path(specs_dir) if specs_dir is not None else data_dir() / "beds"
-    spec = load_spec(folder / f"{name}.toml")
+    spec = load_spec(Path(specs_dir) / f"{name}.toml" if specs_dir is not None else spec_path(name))
     return Target(name, spec, float(ref.table1.loc[name, "measured"]),
                   source="seed paper, Table 1")
 

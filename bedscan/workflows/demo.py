@@ -28,7 +28,8 @@ from typing import Any, Callable
 import simulate
 import bedscan  # bedscan.scan is loaded when first used
 from compare import (Bed, BedscanError, bulk_voidage, compare_beds, data_dir, load_reference,
-                     match_reference, percent_error, read_bed, read_bed_header, write_bed, write_report)
+                     is_bed_file, match_reference, percent_error, read_bed, read_bed_header, write_bed,
+                     write_report)
 
 __all__ = ["run_demo", "DemoResult", "DemoError", "find_samples", "SampleSet",
            "DEMO_VOXELS_PER_DP", "DEMO_REPEATS", "DEFAULT_OUT"]
@@ -71,20 +72,10 @@ class SampleSet:
     spec: Path | None
 
 
-def _is_bed_file(path: Path) -> bool:
-    if path.suffix.lower() not in (".tif", ".tiff"):
-        return False
-    try:
-        read_bed_header(path)
-    except BedscanError:
-        return False
-    return True
-
-
 def _has_images(folder: Path) -> bool:
     """Whether ``folder`` holds section images (image files other than bed TIFFs)."""
     return any(p.is_file() and p.suffix.lower() in _IMAGE_SUFFIXES and not p.name.startswith(".")
-               and not _is_bed_file(p) for p in folder.iterdir())
+               and not is_bed_file(p) for p in folder.iterdir())
 
 
 def _options_from_geometry(geom: dict[str, Any]) -> dict[str, Any]:
@@ -132,7 +123,7 @@ def find_samples(folder: str | Path | None = None) -> SampleSet:
     geom = _render_geometry(sections)
     beds = []
     for place in dict.fromkeys((sections, root, sections.parent)):
-        beds += sorted((p for p in place.glob("*.tif") if _is_bed_file(p)),
+        beds += sorted((p for p in place.glob("*.tif") if is_bed_file(p)),
                        key=lambda p: ("truth" not in p.name.lower(), p.name))
     if geom is not None:
         options = _options_from_geometry(geom)
