@@ -212,6 +212,10 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
     n = len(secs)
     c_ref = wall.ref
     r_med = wall.radius_px
+    if n_tubes and 2 * tube_r >= 0.9 * r_med:
+        raise ScanError(f"{where}: {n_tubes} tube(s) of {tube_mm:g} mm cannot fit the column "
+                        f"(tube diameter {2 * tube_r:.0f} px against a wall radius of {r_med:.0f} px); "
+                        "check --tube-mm / --column-mm")
     if 2 * tube_r >= 0.9 * r_med or (n_tubes == 0):
         return TubeFit(ref=[], radius_px=tube_r, per_slice=np.zeros((n, 0, 2)), rotations=np.zeros(n),
                        scores=[], coverage=[], candidates=[], counted="given" if n_tubes == 0 else "none fit")

@@ -18,8 +18,12 @@ Data layout (all arrays C-contiguous, fixed dtypes):
 * Vectors of the physics (forces, torques, quaternions) are in ``(x, y, z)``
   order; lattice moves are ``(dz, dy, dx)``.
 
-Random numbers come from a xoshiro256** generator whose four ``uint64``
-state words are an argument, so that a checkpoint holds the exact state.
+Random numbers come from xoshiro256** generators whose four ``uint64``
+state words are arguments, so that a checkpoint holds the exact state: one
+stream for pouring, and one per pellet for its steps (so that a sweep can
+step pellets on several threads with a result independent of the thread
+count, see :func:`run_sweeps`). The digitiser is :mod:`simulate._digitise`,
+the bit-grid helpers :mod:`simulate._grid`.
 """
 
 from __future__ import annotations
@@ -27,42 +31,34 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
-from ._jit import JIT_FLAGS
-
-XPAD = 64
-"""Padding bits left of ``x = 0`` in every grid row."""
-
-CENTRE_OFFSET = 0.25
-"""A particle's exact centre sits at local ``S // 2 + CENTRE_OFFSET`` voxel
-units on every axis of its box: a quarter voxel from a voxel centre, a
-position with no lattice symmetry, where the voxel count of a digitised
-shape strays least from its volume."""
-
-SPHERE, CYLINDER, TEMPLATE = 0, 1, 2
-"""Shape kinds understood by :func:`digitise_rows`."""
+from ._digitise import (CENTRE_OFFSET, CYLINDER, SPHERE, TEMPLATE, _digitise,  # noqa: F401
+                        digitise_rows, quat_matrix, rows_to_offsets)
+from ._friction import FREE, HELD, support_state
+from ._grid import (U1, XPAD, _DEBRUIJN, _DEBRUIJN_INDEX, _grid_get,  # noqa: F401
+                    _shift, _word_split, body_free, body_xor)
+from ._jit import JIT_FLAGS, PARALLEL_FLAGS
 
 # stats counters
 ST_ATTEMPTS, ST_TRANS_TESTED, ST_TRANS_ACCEPTED, ST_UP_ACCEPTED = 0, 1, 2, 3
 ST_ROT_TESTED, ST_ROT_ACCEPTED, ST_BLOCKED, ST_GUIDED = 4, 5, 6, 7
 ST_POURED, ST_POUR_FAILED, ST_CAPPED, ST_SWEEPS, ST_UP_REJECTED = 8, 9, 10, 11, 12
-ST_CONTACTS, ST_BATCHES = 13, 14
-N_STATS = 16
+ST_CONTACTS, ST_BATCHES, ST_FRICTION = 13, 14, 15
+ST_TAPS, ST_TAP_LIFTED, ST_TAP_WEDGED = 16, 17, 18
+N_STATS = 20
 STAT_NAMES = (
     "attempts", "translations_tested", "translations_accepted", "upward_moves_accepted",
     "rotations_tested", "rotations_accepted", "translations_blocked", "guided_steps",
     "pellets_poured", "pour_failures", "batches_capped", "sweeps", "upward_moves_rejected",
-    "contact_pairs", "batches", "unused")
+    "contact_pairs", "batches", "friction_holds", "taps", "tap_lifts", "tap_wedged", "unused")
 
 # params vector
 P_H, P_REBOUND, P_ROT, P_THETA, P_THETA_CGP, P_K, P_NDIRS, P_ALGO, P_GUIDED = range(9)
-P_TAP_REBOUND, P_MAX_SWEEPS, P_K_REST, P_ROT_CGP = 9, 10, 11, 12
-N_PARAMS = 13
-
-U1 = np.uint64(1)
+P_TAP_REBOUND, P_MAX_SWEEPS, P_K_REST, P_ROT_CGP, P_MU = 9, 10, 11, 12, 13
+N_PARAMS = 14
 
 
 @intrinsic
@@ -73,7 +69,7 @@ def _borrow(typingctx, arr):
     array argument of every call it does not inline, and fails to prune
     those pairs in the large kernels of the hot loop: that was about a
     quarter of the packing time. A borrowed array is only passed down while
-    its owner holds a reference (the arguments of :func:`_sweep_loop`, held
+    its owner holds a reference (the arguments of :func:`_cell_steps`, held
     by :func:`run_sweeps`), and is never returned or stored.
     """
     if not isinstance(arr, types.Array):
@@ -106,6 +102,18 @@ def next_u64(s):
 
 
 @njit(**JIT_FLAGS)
+def seed_stream(x, out):
+    """Seed the 4-word xoshiro256** state ``out`` from the integer ``x`` with
+    splitmix64 (the seeding its authors recommend)."""
+    for k in range(4):
+        x += np.uint64(0x9E3779B97F4A7C15)
+        z = x
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        out[k] = z ^ (z >> np.uint64(31))
+
+
+@njit(**JIT_FLAGS)
 def uniform(s):
     """A float64 in [0, 1)."""
     return float(next_u64(s) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
@@ -119,21 +127,6 @@ def randint(s, n):
 
 
 # ---------------------------------------------------------------- quaternions
-@njit(**JIT_FLAGS)
-def quat_matrix(q, r):
-    """Rotation matrix ``r`` (3x3, body -> bed, (x, y, z)) of unit quaternion ``q``."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    r[0, 0] = 1 - 2 * (y * y + z * z)
-    r[0, 1] = 2 * (x * y - w * z)
-    r[0, 2] = 2 * (x * z + w * y)
-    r[1, 0] = 2 * (x * y + w * z)
-    r[1, 1] = 1 - 2 * (x * x + z * z)
-    r[1, 2] = 2 * (y * z - w * x)
-    r[2, 0] = 2 * (x * z - w * y)
-    r[2, 1] = 2 * (y * z + w * x)
-    r[2, 2] = 1 - 2 * (x * x + y * y)
-
-
 @njit(**JIT_FLAGS)
 def quat_rotate_by(q, ax, ay, az, angle, out):
     """``out = dq * q`` with ``dq`` the rotation by ``angle`` about unit ``(ax, ay, az)``."""
@@ -166,331 +159,7 @@ def random_quat(s, out):
     out[0] = b * math.cos(2 * math.pi * u3)
 
 
-# ---------------------------------------------------------------- digitisation
-@njit(**JIT_FLAGS)
-def _interval_quadratic(qa, qb, qc, lo, hi):
-    """Intersect [lo, hi] with {t : qa t^2 + qb t + qc <= 0}; (lo, hi) or lo > hi if empty."""
-    if qa < 1e-14:
-        if qb == 0.0:
-            if qc <= 0.0:
-                return lo, hi
-            return 1.0, -1.0
-        t = -qc / qb
-        if qb > 0:
-            return lo, min(hi, t)
-        return max(lo, t), hi
-    disc = qb * qb - 4.0 * qa * qc
-    if disc < 0.0:
-        return 1.0, -1.0
-    sq = math.sqrt(disc)
-    return max(lo, (-qb - sq) / (2 * qa)), min(hi, (-qb + sq) / (2 * qa))
-
-
-@njit(**JIT_FLAGS)
-def _template_inside(template, tspacing, ux, uy, uz):
-    nz, ny, nx = template.shape
-    iz = int(math.floor(uz / tspacing + 0.5 * nz))
-    iy = int(math.floor(uy / tspacing + 0.5 * ny))
-    ix = int(math.floor(ux / tspacing + 0.5 * nx))
-    if iz < 0 or iy < 0 or ix < 0 or iz >= nz or iy >= ny or ix >= nx:
-        return False
-    return template[iz, iy, ix] != 0
-
-
-@njit(**JIT_FLAGS)
-def digitise_rows(kind, sparams, template, q, h, cz, cy, cx, out, box, rb):
-    """Digitise a shape at orientation ``q`` into bit rows ``out`` (S, S).
-
-    Local voxel ``(a, b, c)`` is inside when its centre, at
-    ``((c + .5 - cx) h, (b + .5 - cy) h, (a + .5 - cz) h)`` mm from the shape
-    centre in ``(x, y, z)``, rotated into the body frame, lies inside the
-    shape. Convex kinds get one exact interval per row; ``TEMPLATE`` tests
-    every voxel against a body-frame occupancy template. Returns the voxel
-    count, or -1 if the shape does not fit the box with one voxel to spare.
-    ``box`` receives ``amin, amax, bmin, bmax`` of the non-empty rows;
-    ``rb`` is the shape's bounding radius (mm): rows farther from the centre
-    are empty without testing.
-    """
-    return _digitise(kind, sparams, template, q, h, cz, cy, cx, out, box, rb,
-                     False, _NO_GRID, out, 0, 0, 0)
-
-
-_NO_GRID = np.zeros((1, 1, 1), np.uint64)
-
-
-@njit(**JIT_FLAGS)
-def _digitise(kind, sparams, template, q, h, cz, cy, cx, out, box, rb,
-              test, grid, old, az, ay, ax):
-    """:func:`digitise_rows`; with ``test``, also check every new voxel (in
-    ``out`` but not in ``old``) against ``grid`` at ``anchor`` as each row is
-    made, returning -2 at the first collision.
-
-    Volume keeping (analytic kinds): when the count differs from the exact
-    volume ``sparams[3] / h**3`` by more than the fraction ``sparams[4]``,
-    lengths of the shape are scaled by a factor found by bisection in a 3 %
-    bracket (at most ``_VOLUME_PASSES`` passes, the count closest to the
-    volume kept). The scale depends only on the orientation; it is needed
-    for about 1 % of orientations, where many voxel centres lie on the
-    surface together.
-    """
-    r = np.empty((3, 3))
-    quat_matrix(q, r)
-    if kind == TEMPLATE or sparams[4] <= 0.0:
-        return _digitise_pass(kind, sparams, template, r, sparams[0], sparams[1], h, cz, cy, cx,
-                              out, box, rb, test, grid, old, az, ay, ax)
-    target = sparams[3] / (h * h * h)
-    n = _digitise_pass(kind, sparams, template, r, sparams[0], sparams[1], h, cz, cy, cx,
-                       out, box, rb, test, grid, old, az, ay, ax)
-    if n <= 0 or abs(n / target - 1.0) <= sparams[4]:
-        return n
-    # bisect the length scale in a 3 % bracket, keeping the best count
-    if n < target:
-        lo, hi = 1.0, 1.03
-    else:
-        lo, hi = 0.97, 1.0
-    best_scale = 1.0
-    best_err = abs(n / target - 1.0)
-    last = 1.0
-    for k in range(_VOLUME_PASSES):
-        scale = 0.5 * (lo + hi)
-        last = scale
-        n = _digitise_pass(kind, sparams, template, r, sparams[0] * scale, sparams[1] * scale,
-                           h, cz, cy, cx, out, box, rb * scale, test, grid, old, az, ay, ax)
-        if n <= 0:
-            return n
-        err = abs(n / target - 1.0)
-        if err <= sparams[4]:
-            return n
-        if err < best_err:
-            best_err, best_scale = err, scale
-        if n < target:
-            lo = scale
-        else:
-            hi = scale
-    if best_scale == last:
-        return n
-    return _digitise_pass(kind, sparams, template, r, sparams[0] * best_scale,
-                          sparams[1] * best_scale, h, cz, cy, cx, out, box, rb * best_scale,
-                          test, grid, old, az, ay, ax)
-
-
-_VOLUME_PASSES = 8
-
-
-@njit(**JIT_FLAGS)
-def _cylinder_chord(u0, u1, u2, ex0, ex1, qa, inv_qa, inv_ex2, slab, rad, half, big):
-    """The row ``u + t e_x`` (body frame) inside the cylinder of radius ``rad``
-    and half-length ``half`` about the body z axis: ``(lo, hi)`` in ``t``,
-    ``lo > hi`` if it misses."""
-    if not slab:
-        if abs(u2) > half:
-            return 1.0, -1.0
-        lo, hi = -big, big
-    else:
-        t1 = (-half - u2) * inv_ex2
-        t2 = (half - u2) * inv_ex2
-        lo, hi = min(t1, t2), max(t1, t2)
-    qc = u0 * u0 + u1 * u1 - rad * rad
-    if qa < 1e-14:
-        if qc > 0.0:
-            return 1.0, -1.0
-        return lo, hi
-    qb = u0 * ex0 + u1 * ex1      # half of the linear coefficient
-    disc = qb * qb - qa * qc
-    if disc < 0.0:
-        return 1.0, -1.0
-    sq = math.sqrt(disc)
-    return max(lo, (-qb - sq) * inv_qa), min(hi, (-qb + sq) * inv_qa)
-
-
-@njit(**JIT_FLAGS)
-def _digitise_pass(kind, sparams, template, r, rad, half, h, cz, cy, cx, out, box, rb,
-                   test, grid, old, az, ay, ax):
-    S = out.shape[0]
-    rb2 = rb * rb
-    ex0, ex1, ex2 = r[0, 0], r[0, 1], r[0, 2]   # R^T e_x
-    n = 0
-    amin, amax, bmin, bmax = S, -1, S, -1
-    big = 1e30
-    qa = ex0 * ex0 + ex1 * ex1
-    slab = abs(ex2) >= 1e-14
-    inv_ex2 = 1.0 / ex2 if slab else 0.0
-    inv_qa = 1.0 / qa if qa >= 1e-14 else 0.0
-    inv_h = 1.0 / h
-    for a in range(S):
-        zb = (a + 0.5 - cz) * h
-        for b in range(S):
-            yb = (b + 0.5 - cy) * h
-            if yb * yb + zb * zb > rb2:
-                out[a, b] = 0
-                continue
-            u0 = r[1, 0] * yb + r[2, 0] * zb
-            u1 = r[1, 1] * yb + r[2, 1] * zb
-            u2 = r[1, 2] * yb + r[2, 2] * zb
-            m = np.uint64(0)
-            width = 0
-            if kind == TEMPLATE:
-                # test only the voxels on the row's chord through the template's
-                # bounding cylinder (every occupied cell lies inside it)
-                lo, hi = _cylinder_chord(u0, u1, u2, ex0, ex1, qa, inv_qa, inv_ex2, slab,
-                                         sparams[1], sparams[5], big)
-                if lo <= hi:
-                    c0 = max(0, int(math.ceil(lo * inv_h - 0.5 + cx)))
-                    c1 = min(S - 1, int(math.floor(hi * inv_h - 0.5 + cx)))
-                    for c in range(c0, c1 + 1):
-                        t = (c + 0.5 - cx) * h
-                        if _template_inside(template, sparams[0], u0 + t * ex0, u1 + t * ex1,
-                                            u2 + t * ex2):
-                            m |= U1 << np.uint64(c)
-                            width += 1
-            else:
-                if kind == SPHERE:
-                    lo, hi = _interval_quadratic(
-                        1.0, 2.0 * (u0 * ex0 + u1 * ex1 + u2 * ex2),
-                        u0 * u0 + u1 * u1 + u2 * u2 - rad * rad, -big, big)
-                else:
-                    lo, hi = _cylinder_chord(u0, u1, u2, ex0, ex1, qa, inv_qa, inv_ex2, slab,
-                                             rad, half, big)
-                if lo <= hi:
-                    clo = int(math.ceil(lo * inv_h - 0.5 + cx))
-                    chi = int(math.floor(hi * inv_h - 0.5 + cx))
-                    if clo <= chi:
-                        if clo < 1 or chi > S - 2:
-                            return -1
-                        width = chi - clo + 1
-                        m = ((U1 << np.uint64(width)) - U1) << np.uint64(clo)
-            out[a, b] = m
-            if m != 0:
-                if a < 1 or b < 1 or a > S - 2 or b > S - 2:
-                    return -1
-                if test:
-                    lead = m & ~old[a, b]
-                    if lead != 0:
-                        z = az + a
-                        y = ay + b
-                        if z < 0 or z >= grid.shape[0] or y < 0 or y >= grid.shape[1]:
-                            return -2
-                        if _grid_get(grid, z, y, ax + XPAD) & lead:
-                            return -2
-                if kind == TEMPLATE and ((m & U1) != 0 or (m >> np.uint64(S - 1)) != 0):
-                    return -1
-                n += width
-                amin = min(amin, a)
-                amax = max(amax, a)
-                bmin = min(bmin, b)
-                bmax = max(bmax, b)
-    box[0], box[1], box[2], box[3] = amin, amax, bmin, bmax
-    return n
-
-
-@njit(**JIT_FLAGS)
-def _popcount(m):
-    n = 0
-    while m:
-        m &= m - U1
-        n += 1
-    return n
-
-
-@njit(**JIT_FLAGS)
-def rows_to_offsets(rows, box):
-    """(n, 3) int64 local ``(a, b, c)`` of the set bits of ``rows``."""
-    n = 0
-    for a in range(box[0], box[1] + 1):
-        for b in range(box[2], box[3] + 1):
-            n += _popcount(rows[a, b])
-    out = np.empty((n, 3), np.int64)
-    k = 0
-    S = rows.shape[0]
-    for a in range(box[0], box[1] + 1):
-        for b in range(box[2], box[3] + 1):
-            m = rows[a, b]
-            for c in range(S):
-                if (m >> np.uint64(c)) & U1:
-                    out[k, 0] = a
-                    out[k, 1] = b
-                    out[k, 2] = c
-                    k += 1
-    return out
-
-
-# ---------------------------------------------------------------- grid bits
-def _debruijn_index(magic: int) -> np.ndarray:
-    """Bit position of ``low`` from ``(low * magic) >> 58`` for one-bit ``low``."""
-    table = np.zeros(64, np.int64)
-    for i in range(64):
-        table[((1 << i) * magic) % (1 << 64) >> 58] = i
-    return table
-
-
-_DEBRUIJN_MAGIC = 0x03F79D71B4CB0A89
-_DEBRUIJN = np.uint64(_DEBRUIJN_MAGIC)
-_DEBRUIJN_INDEX = _debruijn_index(_DEBRUIJN_MAGIC)
-
-@njit(**JIT_FLAGS)
-def _grid_get(grid, z, y, xb):
-    w = xb >> 6
-    s = xb & 63
-    v = grid[z, y, w] >> np.uint64(s)
-    if s:
-        v |= grid[z, y, w + 1] << np.uint64(64 - s)
-    return v
-
-
-@njit(**JIT_FLAGS)
-def _word_split(xb):
-    """Word index and shifts of grid bit ``xb``: a row mask ``m`` at ``xb`` is
-    ``(m << sh)`` in word ``w`` and, when ``two``, ``(m >> sh2)`` in word ``w + 1``
-    (what :func:`_grid_get` computes per row, hoisted out of the hot row loops).
-    Those loops index ``grid`` inline rather than call a row helper per row
-    (measured with borrowed arrays, as in the sweep loop: the translation
-    test 1.5x and the contact-collecting one 1.2x faster)."""
-    s = xb & 63
-    return xb >> 6, np.uint64(s), np.uint64(64 - s), s != 0
-
-
-@njit(**JIT_FLAGS)
-def _shift(m, dx):
-    if dx > 0:
-        return m << np.uint64(dx)
-    if dx < 0:
-        return m >> np.uint64(-dx)
-    return m
-
-
-@njit(**JIT_FLAGS)
-def body_free(grid, rows, box, az, ay, ax):
-    """True if the whole body ``rows`` at ``anchor`` meets no set grid bit."""
-    NZ, NY = grid.shape[0], grid.shape[1]
-    for a in range(box[0], box[1] + 1):
-        z = az + a
-        for b in range(box[2], box[3] + 1):
-            m = rows[a, b]
-            if m == 0:
-                continue
-            y = ay + b
-            if z < 0 or z >= NZ or y < 0 or y >= NY:
-                return False
-            if _grid_get(grid, z, y, ax + XPAD) & m:
-                return False
-    return True
-
-
-@njit(**JIT_FLAGS)
-def body_xor(grid, rows, box, az, ay, ax):
-    """Toggle the body's bits in the grid (set when absent, clear when present)."""
-    w, sh, sh2, two = _word_split(ax + XPAD)
-    for a in range(box[0], box[1] + 1):
-        z = az + a
-        for b in range(box[2], box[3] + 1):
-            m = rows[a, b]
-            if m != 0:
-                y = ay + b
-                grid[z, y, w] ^= m << sh
-                if two:
-                    grid[z, y, w + 1] ^= m >> sh2
-
-
+# ---------------------------------------------------------------- moves
 @njit(**JIT_FLAGS)
 def _test_translate(grid, rows, box, az, ay, ax, dz, dy, dx, collect, fv):
     """Test the leading face of a one-voxel move; True if free.
@@ -643,15 +312,18 @@ def _store_contacts(p, fv, force, torque, guide, n_guided, stats):
 
 
 @njit(**JIT_FLAGS)
-def _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, rebound, params, dirs,
-             kind, sparams, template, scratch, sbox, qnew, fv, s, stats):
+def _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, held, rebound, params,
+             dirs, kind, sparams, template, scratch, sbox, qnew, fv, s, stats):
     """One step of particle ``p``: a DigiPac random trial move, or a DigiCGP
     guided step (with probability ``params[P_ROT_CGP]`` a rotation about the
     stored torque, then a translation along the stored force). Returns the number of trial moves made (1 or
     2), which is what the settling counter and ``stats`` count as attempts.
+    With friction (``params[P_MU] > 0``) a held pellet neither slides nor
+    rolls (:mod:`simulate._friction`).
     """
     h = params[P_H]
     cgp = params[P_ALGO] > 0.5
+    mu = params[P_MU]
     if cgp and guide[p] > 0:
         stats[ST_GUIDED] += 1
         guide[p] -= 1
@@ -660,9 +332,12 @@ def _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, rebound, p
         tn = math.sqrt(tx * tx + ty * ty + tz * tz)
         if tn > 1e-9 and uniform(s) < params[P_ROT_CGP]:
             moves += 1
-            _try_rotate(grid, rows, rbox, anchor, quat, p, tx / tn, ty / tn, tz / tn,
-                        uniform(s) * params[P_THETA_CGP], kind, sparams, template, h,
-                        scratch, sbox, qnew, stats)
+            angle = uniform(s) * params[P_THETA_CGP]
+            if mu > 0.0 and held[p] >= HELD:
+                stats[ST_FRICTION] += 1
+            else:
+                _try_rotate(grid, rows, rbox, anchor, quat, p, tx / tn, ty / tn, tz / tn,
+                            angle, kind, sparams, template, h, scratch, sbox, qnew, stats)
         fx, fy, fz = force[p, 0], force[p, 1], force[p, 2]
         fm = max(abs(fx), max(abs(fy), abs(fz)))
         if fm <= 1e-12:
@@ -684,29 +359,76 @@ def _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, rebound, p
         stats[ST_ATTEMPTS] += moves
         for k in range(7):
             fv[k] = 0.0
-        if _translate(grid, rows, rbox, anchor, p, ddz, ddy, ddx, rebound, True, fv, s,
-                      stats) == 0:
+        if mu > 0.0 and held[p] >= HELD and ddz <= 0:
+            ddz, ddy, ddx = -1, 0, 0
+            stats[ST_FRICTION] += 1
+        moved = _translate(grid, rows, rbox, anchor, p, ddz, ddy, ddx, rebound, True, fv, s,
+                           stats)
+        if moved == 0:
             _store_contacts(p, fv, force, torque, guide, int(params[P_GUIDED]), stats)
+        if mu > 0.0:
+            _update_hold(grid, rows, rbox, anchor, p, ddz, ddy, ddx, moved, True, mu, held, fv)
         return moves
     stats[ST_ATTEMPTS] += 1
     if uniform(s) < params[P_ROT]:
+        if mu > 0.0 and held[p] >= HELD:
+            stats[ST_FRICTION] += 1
+            return 1
         _random_rotation(grid, rows, rbox, anchor, quat, p, params[P_THETA], kind, sparams,
                          template, h, scratch, sbox, qnew, s, stats)
         return 1
     k = randint(s, int(params[P_NDIRS]))
-    if cgp:
+    dz, dy, dx = dirs[k, 0], dirs[k, 1], dirs[k, 2]
+    if mu > 0.0 and held[p] >= HELD and dz <= 0:
+        dz, dy, dx = -1, 0, 0
+        stats[ST_FRICTION] += 1
+    collect = cgp or (mu > 0.0 and dz == -1 and dy == 0 and dx == 0)
+    if collect:
         for j in range(7):
             fv[j] = 0.0
-    if _translate(grid, rows, rbox, anchor, p, dirs[k, 0], dirs[k, 1], dirs[k, 2], rebound,
-                  cgp, fv, s, stats) == 0 and cgp:
+    moved = _translate(grid, rows, rbox, anchor, p, dz, dy, dx, rebound, collect, fv, s, stats)
+    if moved == 0 and cgp:
         _store_contacts(p, fv, force, torque, guide, int(params[P_GUIDED]), stats)
+    if mu > 0.0:
+        _update_hold(grid, rows, rbox, anchor, p, dz, dy, dx, moved, collect, mu, held, fv)
     return 1
 
 
 @njit(**JIT_FLAGS)
-def run_sweeps(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, active,
-               n_active, check_from, rng, stats, params, dirs, kind, sparams, template,
-               max_sweeps, mode):
+def refresh_hold(grid, rows, rbox, anchor, p, mu, held, fv):
+    """Friction: test pellet ``p``'s straight-down move, collecting its
+    contacts into ``fv`` (overwritten), and store its support state
+    (:func:`simulate._friction.support_state`) in ``held[p]``."""
+    for k in range(7):
+        fv[k] = 0.0
+    if _test_translate(grid, rows[p], rbox[p], anchor[p, 0], anchor[p, 1], anchor[p, 2],
+                       -1, 0, 0, True, fv):
+        held[p] = FREE
+    else:
+        held[p] = support_state(fv[0], fv[1], fv[2], fv[6], mu)
+    return held[p]
+
+
+@njit(**JIT_FLAGS)
+def _update_hold(grid, rows, rbox, anchor, p, dz, dy, dx, moved, collected, mu, held, fv):
+    """Friction bookkeeping after translation attempt ``(dz, dy, dx)`` of
+    pellet ``p`` (``moved`` as :func:`_translate` returns it): an accepted
+    move releases the pellet; a blocked move with a downward component
+    classifies its support (reusing ``fv`` when the move was straight down
+    and its contacts were collected)."""
+    if moved == 1:
+        held[p] = FREE
+    elif moved == 0 and dz < 0:
+        if collected and dy == 0 and dx == 0:
+            held[p] = support_state(fv[0], fv[1], fv[2], fv[6], mu)
+        else:
+            refresh_hold(grid, rows, rbox, anchor, p, mu, held, fv)
+
+
+@njit(**JIT_FLAGS)
+def run_sweeps(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, held, active,
+               n_active, check_from, prng, stats, params, dirs, kind, sparams, template,
+               max_sweeps, mode, cell, ncz, ncy, serial):
     """Run up to ``max_sweeps`` sweeps (one step per active particle each).
 
     ``mode`` 0: settling, with the rebounding probability; stops early once
@@ -716,32 +438,83 @@ def run_sweeps(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque
     probability, exactly ``max_sweeps`` sweeps. ``mode`` 2: coming to rest,
     no upward moves, stops once every active particle has gone ``K_rest``
     attempts without a new lowest height. Returns ``(sweeps_done, settled)``.
+
+    A sweep moves pellets that are far enough apart at the same time, on as
+    many threads as ``numba.set_num_threads`` allows, with a result that does
+    not depend on the thread count (synchronous sublattice scheme): the
+    lattice is cut into cells of ``cell`` voxels (at least the box size
+    ``S`` plus one) in ``z`` and ``y``, ``ncz`` by ``ncy`` of them; each
+    active pellet belongs to the cell of its anchor at the start of the
+    sweep; the sweep runs four colour phases, ``(cz % 2, cy % 2)``, and in a
+    phase every cell of that colour steps its pellets, in their order in
+    ``active``, while the others wait. A pellet moves at most one voxel in
+    its step and touches only grid rows within one voxel of its box, so two
+    cells of one colour (two cells apart) never touch the same grid row (nor
+    word); every pellet draws from its own random stream (``prng[p]``), and
+    the counters are summed per cell. So each pellet's step sees the same
+    grid and the same random numbers whichever thread runs it and whatever
+    ran beside it. With ``serial`` the cells of a phase run one after the
+    other on the calling thread (the same steps; no threads started).
     """
     S = rows.shape[1]
-    scratch = np.zeros((S, S), np.uint64)
-    sbox = np.zeros(4, np.int64)
-    qnew = np.zeros(4)
-    fv = np.zeros(7)
-    return _sweep_loop(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, active,
-                       n_active, check_from, rng, stats, params, dirs, kind, sparams, template,
-                       max_sweeps, mode, scratch, sbox, qnew, fv)
+    n_cells = ncz * ncy
+    scratch = np.zeros((n_cells, S, S), np.uint64)
+    sbox = np.zeros((n_cells, 4), np.int64)
+    qnew = np.zeros((n_cells, 4))
+    fv = np.zeros((n_cells, 7))
+    cstats = np.zeros((n_cells, stats.shape[0]), np.int64)
+    cell_of = np.zeros(max(n_active, 1), np.int64)
+    order = np.zeros(max(n_active, 1), np.int64)
+    start = np.zeros(n_cells + 1, np.int64)
+    fill = np.zeros(n_cells, np.int64)
+    colour_cells = np.zeros((4, n_cells), np.int64)
+    n_colour = np.zeros(4, np.int64)
+    out = _sweep_phases(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque,
+                        held, active, n_active, check_from, prng, stats, params, dirs, kind, sparams,
+                        template, max_sweeps, mode, cell, ncy, n_cells, scratch, sbox, qnew,
+                        fv, cstats, cell_of, order, start, fill, colour_cells, n_colour, serial)
+    for c in range(n_cells):
+        for k in range(stats.shape[0]):
+            stats[k] += cstats[c, k]
+    return out
 
 
 @njit(**JIT_FLAGS)
-def _sweep_loop(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, active,
-                n_active, check_from, rng, stats, params, dirs, kind, sparams, template,
-                max_sweeps, mode, scratch, sbox, qnew, fv):
-    """The loop of :func:`run_sweeps`, on borrowed arrays (see :func:`_borrow`):
-    every array here is held by the caller for the whole call."""
-    grid, rows, rbox, anchor, quat = (_borrow(grid), _borrow(rows), _borrow(rbox),
-                                      _borrow(anchor), _borrow(quat))
-    zmin, count, guide, force, torque = (_borrow(zmin), _borrow(count), _borrow(guide),
-                                         _borrow(force), _borrow(torque))
-    active, rng, stats, params, dirs = (_borrow(active), _borrow(rng), _borrow(stats),
-                                        _borrow(params), _borrow(dirs))
-    sparams, template, scratch, sbox = (_borrow(sparams), _borrow(template), _borrow(scratch),
-                                        _borrow(sbox))
-    qnew, fv = _borrow(qnew), _borrow(fv)
+def _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, start, fill,
+               colour_cells, n_colour):
+    """Sort the active pellets by cell (stable: ``active`` order within a
+    cell) and list the occupied cells of each colour."""
+    for c in range(n_cells + 1):
+        start[c] = 0
+    for j in range(n_active):
+        p = active[j]
+        c = ((anchor[p, 0] + S) // cell) * ncy + (anchor[p, 1] + S) // cell
+        cell_of[j] = c
+        start[c + 1] += 1
+    for c in range(n_cells):
+        start[c + 1] += start[c]
+        fill[c] = start[c]
+    for j in range(n_active):
+        c = cell_of[j]
+        order[fill[c]] = active[j]
+        fill[c] += 1
+    for k in range(4):
+        n_colour[k] = 0
+    for c in range(n_cells):
+        if start[c + 1] > start[c]:
+            k = ((c // ncy) % 2) * 2 + (c % ncy) % 2
+            colour_cells[k, n_colour[k]] = c
+            n_colour[k] += 1
+
+
+@njit(**PARALLEL_FLAGS)
+def _sweep_phases(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, held,
+                  active, n_active, check_from, prng, stats, params, dirs, kind, sparams, template,
+                  max_sweeps, mode, cell, ncy, n_cells, scratch, sbox, qnew, fv, cstats,
+                  cell_of, order, start, fill, colour_cells, n_colour, serial):
+    """The sweeps of :func:`run_sweeps`: four colour phases each, the cells of
+    a phase run in parallel (``prange``)."""
+    S = rows.shape[1]
     K = int(params[P_K]) if mode == 0 else int(params[P_K_REST])
     if mode == 0:
         rebound = params[P_REBOUND]
@@ -751,16 +524,20 @@ def _sweep_loop(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torqu
         rebound = 0.0
     done = 0
     while done < max_sweeps:
-        for j in range(n_active):
-            p = active[j]
-            moves = _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, rebound,
-                             params, dirs, kind, sparams, template, scratch, sbox, qnew, fv,
-                             rng, stats)
-            if anchor[p, 0] < zmin[p]:
-                zmin[p] = anchor[p, 0]
-                count[p] = 0
-            else:
-                count[p] += moves
+        _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, start, fill,
+                   colour_cells, n_colour)
+        for k in range(4):
+            if serial or n_colour[k] < 2:
+                # the same steps in the same order, without starting threads
+                for i in range(n_colour[k]):
+                    _cell_steps(colour_cells[k, i], start, order, grid, rows, rbox, anchor,
+                                quat, zmin, count, guide, force, torque, held, prng, cstats, params,
+                                dirs, kind, sparams, template, scratch, sbox, qnew, fv, rebound)
+                continue
+            for i in prange(n_colour[k]):
+                _cell_steps(colour_cells[k, i], start, order, grid, rows, rbox, anchor, quat,
+                            zmin, count, guide, force, torque, held, prng, cstats, params, dirs, kind,
+                            sparams, template, scratch, sbox, qnew, fv, rebound)
         done += 1
         stats[ST_SWEEPS] += 1
         if mode != 1:
@@ -775,15 +552,43 @@ def _sweep_loop(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torqu
 
 
 @njit(**JIT_FLAGS)
+def _cell_steps(c, start, order, grid, rows, rbox, anchor, quat, zmin, count, guide, force,
+                torque, held, prng, cstats, params, dirs, kind, sparams, template, scratch, sbox, qnew,
+                fv, rebound):
+    """One step of every pellet of cell ``c``, on borrowed arrays (see
+    :func:`_borrow`): every array here is held by :func:`run_sweeps`."""
+    grid, rows, rbox, anchor, quat = (_borrow(grid), _borrow(rows), _borrow(rbox),
+                                      _borrow(anchor), _borrow(quat))
+    zmin, count, guide, force, torque = (_borrow(zmin), _borrow(count), _borrow(guide),
+                                         _borrow(force), _borrow(torque))
+    start, order, prng, cstats = _borrow(start), _borrow(order), _borrow(prng), _borrow(cstats)
+    held = _borrow(held)
+    params, dirs, sparams, template = (_borrow(params), _borrow(dirs), _borrow(sparams),
+                                       _borrow(template))
+    scratch, sbox, qnew, fv = _borrow(scratch), _borrow(sbox), _borrow(qnew), _borrow(fv)
+    st, sc, sb, qn, f = cstats[c], scratch[c], sbox[c], qnew[c], fv[c]
+    for j in range(start[c], start[c + 1]):
+        p = order[j]
+        moves = _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, held, rebound,
+                         params, dirs, kind, sparams, template, sc, sb, qn, f, prng[p], st)
+        if anchor[p, 0] < zmin[p]:
+            zmin[p] = anchor[p, 0]
+            count[p] = 0
+        else:
+            count[p] += moves
+
+
+@njit(**JIT_FLAGS)
 def pour(grid, rows, rbox, anchor, quat, n_particles, n_new, z_lo, z_hi, cy, cx, r_place,
-         rng, kind, sparams, template, h, tries, drop, stats):
+         rng, prng, kind, sparams, template, h, tries, drop, stats):
     """Place up to ``n_new`` particles at random free positions and orientations.
 
     Centres are uniform in the disc of radius ``r_place`` voxels about
     ``(cy, cx)`` (voxel units, lattice frame) and in ``z_lo <= z < z_hi``
     (voxel index of the centre). With ``drop``, each placed particle falls
-    straight down, one voxel at a time, until its first contact. Returns the
-    new particle count.
+    straight down, one voxel at a time, until its first contact. Each placed
+    particle ``n`` gets its own random stream ``prng[n]``, seeded from the
+    next number of the pouring stream ``rng``. Returns the new particle count.
     """
     S = rows.shape[1]
     fv = np.zeros(7)
@@ -814,6 +619,7 @@ def pour(grid, rows, rbox, anchor, quat, n_particles, n_new, z_lo, z_hi, cy, cx,
                 placed = True
                 break
         if placed:
+            seed_stream(next_u64(rng), prng[n])
             n += 1
             stats[ST_POURED] += 1
         else:

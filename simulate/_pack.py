@@ -20,16 +20,19 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
+import numba
 import numpy as np
 import pandas as pd
 
 from compare import INSERT, OUTSIDE, SOLID, Bed, BedscanError, __version__, atomic_path
 
 from . import _kernels as K
+from . import _tapping
 from ._shapes import box_size
 from ._spec import ALGORITHMS, BedSpec, SpecError, spec_to_dict
 
-__all__ = ["pack", "Progress", "CheckpointError", "SETTLING_CRITERION"]
+__all__ = ["pack", "Progress", "CheckpointError", "SETTLING_CRITERION", "default_threads",
+           "available_cores", "limit_threads"]
 
 log = logging.getLogger(__name__)
 
@@ -44,14 +47,14 @@ SETTLING_CRITERION = (
     "cross-section, top of the highest pellet voxel) reaches fill_height_mm")
 """The settling rule, as stored in every simulated bed's provenance."""
 
-_POUR, _SETTLE, _TAP, _RESETTLE, _DONE, _REST = 0, 1, 2, 3, 4, 5
-_STAGE_NAMES = ("pouring", "settling", "tapping", "settling after tap", "done",
-                "coming to rest")
+_POUR, _SETTLE, _TAP, _RESETTLE, _DONE, _REST, _JOLT, _JOLT_REST = 0, 1, 2, 3, 4, 5, 6, 7
+_STAGE_NAMES = ("pouring", "settling", "agitating", "settling after agitation", "done",
+                "coming to rest", "tapping", "settling after a tap")
 _C_N, _C_NACTIVE, _C_STAGE, _C_SWEEPS, _C_TAPLEFT, _C_BATCH, _C_REASON, _C_CHECK = range(8)
 _REASONS = ("running", "fill height reached", "domain full", "pour failed")
 _CHUNK_SWEEPS = 64
 _STATE_KEYS = ("grid", "rows", "rbox", "anchor", "quat", "zmin", "count", "guide", "force",
-               "torque", "active", "rng", "stats", "ctrl")
+               "torque", "held", "active", "rng", "prng", "stats", "ctrl")
 
 
 class CheckpointError(BedscanError):
@@ -134,8 +137,15 @@ class _Run:
         p[K.P_MAX_SWEEPS] = spec.settle.max_sweeps_per_batch
         p[K.P_K_REST] = self.K_rest
         p[K.P_ROT_CGP] = spec.digicgp.rotation_probability
+        p[K.P_MU] = spec.friction.mu
+        self.taps = spec.tap.taps if spec.pour.protocol == "handful-tapped" else 0
         self.params = p
         self.dirs = _directions()
+        # cells of the sweep's colour phases (see simulate._kernels.run_sweeps)
+        self.cell = S + 1
+        self.ncz = (self.NZ + 2 * S) // self.cell + 1
+        self.ncy = (self.NY + 2 * S) // self.cell + 1
+        self.threads = 1
         self.sparams = self.shape.params()
         self.template = self.shape.template()
         N = self.n_max
@@ -150,8 +160,10 @@ class _Run:
             "guide": np.zeros(N, np.int64),
             "force": np.zeros((N, 3), np.float64),
             "torque": np.zeros((N, 3), np.float64),
+            "held": np.zeros(N, np.int64),
             "active": np.zeros(N, np.int64),
             "rng": np.array(seed_words, np.uint64),
+            "prng": np.zeros((N, 4), np.uint64),
             "stats": np.zeros(K.N_STATS, np.int64),
             "ctrl": np.zeros(8, np.int64),
         }
@@ -193,7 +205,7 @@ class _Run:
         r_place = 0.5 * spec.column.diameter_mm / self.h
         n_new = K.pour(st["grid"], st["rows"], st["rbox"], st["anchor"], st["quat"], n_old,
                        self.batch_size, z_lo, z_hi, 0.5 * self.NY, 0.5 * self.NX,
-                       r_place, st["rng"], self.shape.kind, self.sparams, self.template, self.h,
+                       r_place, st["rng"], st["prng"], self.shape.kind, self.sparams, self.template, self.h,
                        spec.pour.tries, spec.pour.drop, st["stats"])
         if n_new == n_old:
             ctrl[_C_STAGE], ctrl[_C_REASON] = _DONE, 3
@@ -220,12 +232,14 @@ class _Run:
 
     def sweep(self, mode: int, max_sweeps: int) -> tuple[int, bool]:
         st = self.st
+        numba.set_num_threads(self.threads)
         return K.run_sweeps(
             st["grid"], st["rows"], st["rbox"], st["anchor"], st["quat"], st["zmin"],
-            st["count"], st["guide"], st["force"], st["torque"], st["active"],
-            int(st["ctrl"][_C_NACTIVE]), int(st["ctrl"][_C_CHECK]), st["rng"], st["stats"],
+            st["count"], st["guide"], st["force"], st["torque"], st["held"], st["active"],
+            int(st["ctrl"][_C_NACTIVE]), int(st["ctrl"][_C_CHECK]), st["prng"], st["stats"],
             self.params, self.dirs,
-            self.shape.kind, self.sparams, self.template, max_sweeps, mode)
+            self.shape.kind, self.sparams, self.template, max_sweeps, mode,
+            self.cell, self.ncz, self.ncy, self.threads == 1)
 
     def step(self) -> None:
         """Advance the state machine by one kernel call (or one pour)."""
@@ -247,15 +261,24 @@ class _Run:
                     self._restart()
                     ctrl[_C_STAGE] = _REST
                 else:
-                    ctrl[_C_STAGE] = _POUR
+                    self._after_rest()
                 ctrl[_C_SWEEPS] = 0
-        elif stage == _REST:
+        elif stage in (_REST, _JOLT_REST):
             cap = self.spec.settle.max_sweeps_per_batch
             todo = min(_CHUNK_SWEEPS, cap - int(ctrl[_C_SWEEPS]))
             done, settled = self.sweep(2, todo)
             ctrl[_C_SWEEPS] += done
             if settled or ctrl[_C_SWEEPS] >= cap:
-                ctrl[_C_STAGE], ctrl[_C_SWEEPS] = _POUR, 0
+                ctrl[_C_SWEEPS] = 0
+                if stage == _JOLT_REST:
+                    ctrl[_C_TAPLEFT] -= 1
+                    ctrl[_C_STAGE] = _JOLT if ctrl[_C_TAPLEFT] > 0 else _POUR
+                else:
+                    self._after_rest()
+        elif stage == _JOLT:
+            self.tap_lift()
+            self._restart()
+            ctrl[_C_STAGE], ctrl[_C_SWEEPS] = _JOLT_REST, 0
         elif stage == _TAP:
             todo = min(_CHUNK_SWEEPS, int(ctrl[_C_TAPLEFT]))
             done, _ = self.sweep(1, todo)
@@ -263,6 +286,31 @@ class _Run:
             if ctrl[_C_TAPLEFT] <= 0:
                 self._restart()
                 ctrl[_C_STAGE], ctrl[_C_SWEEPS] = _RESETTLE, 0
+
+    def _after_rest(self) -> None:
+        """The handful has come to rest: tap it (protocol ``handful-tapped``)
+        or pour the next."""
+        ctrl = self.st["ctrl"]
+        if self.taps > 0:
+            ctrl[_C_STAGE], ctrl[_C_TAPLEFT] = _JOLT, self.taps
+        else:
+            ctrl[_C_STAGE] = _POUR
+
+    def tap_lift(self) -> int:
+        """The lift of one tap (:mod:`simulate._tapping`): every active pellet,
+        highest first, rises by ``amplitude * exp(-depth / decay)`` voxels
+        (depth of its top below the mean surface) unless it is wedged."""
+        st, tap = self.st, self.spec.tap
+        act = st["active"][:int(st["ctrl"][_C_NACTIVE])]
+        tops = st["anchor"][act, 0] + st["rbox"][act, 1] + 1
+        vpd = self.spec.lattice.voxels_per_dp
+        depth_dp = np.maximum(self.surface_vox() - tops, 0.0) / vpd
+        lift = np.floor(tap.amplitude_dp * vpd * np.exp(-depth_dp / tap.decay_dp) + 0.5)
+        order = np.argsort(-tops, kind="stable")
+        return int(_tapping.tap_lift(st["grid"], st["rows"], st["rbox"], st["anchor"],
+                                     st["held"], np.ascontiguousarray(act[order]),
+                                     lift[order].astype(np.int64), self.spec.friction.mu,
+                                     st["stats"]))
 
     def _restart(self) -> None:
         """Reset the settling counters of the active pellets."""
@@ -272,13 +320,13 @@ class _Run:
     # -- checkpoints ----------------------------------------------------------------
     def meta(self, seed: Any) -> dict[str, Any]:
         return {"spec": spec_to_dict(self.spec), "algorithm": self.algorithm, "seed": seed,
-                "format": "simulate-checkpoint/1"}
+                "format": "simulate-checkpoint/2"}
 
     def save(self, path: Path, meta: dict[str, Any]) -> None:
         n = max(int(self.st["ctrl"][_C_N]), 1)
         arrays = {k: v for k, v in self.st.items()}
         for k in ("rows", "rbox", "anchor", "quat", "zmin", "count", "guide", "force", "torque",
-                  "active"):
+                  "held", "active", "prng"):
             arrays[k] = arrays[k][:n]
         with atomic_path(path, suffix=".npz") as tmp:
             with open(tmp, "wb") as fh:
@@ -382,6 +430,48 @@ class _Run:
                         elapsed_s=time.monotonic() - t0)
 
 
+def available_cores() -> int:
+    """Cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:   # not on every platform
+        return os.cpu_count() or 1
+
+
+_THREAD_LIMIT: list[int] = []
+
+
+def limit_threads(n: int) -> None:
+    """Let :func:`default_threads` give this process at most ``n`` threads
+    (set in each worker of a pool of processes, its share of the cores)."""
+    _THREAD_LIMIT[:] = [max(1, int(n))]
+
+
+def default_threads(spec: BedSpec) -> int:
+    """Threads :func:`pack` uses by default for ``spec``: the cores this
+    process may use (:func:`available_cores`, at most numba's thread pool,
+    ``NUMBA_NUM_THREADS``, and in a worker of a process pool its share, see
+    :func:`limit_threads`), at most the cells of one colour across the column
+    (more threads than that would wait)."""
+    S = box_size(spec.particle.make(), spec.voxel_mm)
+    across = int(math.ceil(spec.column.diameter_mm / spec.voxel_mm)) + 2
+    usable = max(1, (across // (S + 1) + 1) // 2)
+    cap = _THREAD_LIMIT[0] if _THREAD_LIMIT else available_cores()
+    return max(1, min(cap, available_cores(), numba.config.NUMBA_NUM_THREADS, usable))
+
+
+def _check_threads(threads: Any, run: "_Run") -> int:
+    if threads is None:
+        return default_threads(run.spec)
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        raise SpecError(f"pack: threads = {threads!r}: expected a positive integer")
+    limit = numba.config.NUMBA_NUM_THREADS
+    if threads > limit:
+        raise SpecError(f"pack: threads = {threads}: more than numba's thread pool ({limit}; "
+                        f"set NUMBA_NUM_THREADS before starting Python to raise it)")
+    return int(threads)
+
+
 def _seed_words(rng: Any) -> tuple[Any, np.ndarray]:
     if isinstance(rng, np.random.Generator):
         gen, seed = rng, None
@@ -401,7 +491,8 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
          progress: Callable[[Progress], None] | None = None,
          checkpoint: str | os.PathLike | None = None,
          checkpoint_every_s: float | None = None,
-         resume: bool = False) -> Bed:
+         resume: bool = False,
+         threads: int | None = None, memory_check: bool = True) -> Bed:
     """Pack a bed with DigiPac or DigiCGP on a voxel lattice.
 
     The column, its floor and its tubes are static obstacles on an isotropic
@@ -456,6 +547,22 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
     resume : bool
         Continue from ``checkpoint`` if it exists; the result equals the
         uninterrupted run's.
+    threads : int, optional
+        Threads that step pellets at the same time (default
+        :func:`default_threads`: the cores this process may use, at most
+        what the bed can use). The bed does not depend on it: same spec and
+        seed, same bytes, with any thread count. Each sweep cuts the lattice
+        into cells of one pellet box (plus a voxel) in ``z`` and ``y`` and
+        runs four colour phases; in a phase the cells of one colour, two
+        cells apart, step their pellets in parallel, each pellet drawing from
+        its own random stream (a synchronous sublattice scheme; see
+        :func:`simulate._kernels.run_sweeps`). Repeats of an ensemble run on
+        processes (:func:`run_ensemble`), each with ``threads`` threads, so
+        ``jobs * threads`` should not exceed the cores.
+    memory_check : bool
+        Refuse, before allocating, a run whose estimated memory
+        (:func:`simulate.estimate_pack`) exceeds what the machine has
+        (default); False tries anyway.
 
     Returns
     -------
@@ -468,7 +575,8 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
     Raises
     ------
     SpecError
-        Unknown algorithm or bad seed.
+        Unknown algorithm or bad seed, or more memory needed than the
+        machine has (``memory_check``).
     CheckpointError
         ``resume`` with a checkpoint of another run.
 
@@ -494,7 +602,12 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
     if algorithm not in ALGORITHMS:
         raise SpecError(f"{spec.source}: algorithm = {algorithm!r}: must be one of {ALGORITHMS}")
     seed, words = _seed_words(spec.run.seed if rng is None else rng)
+    if memory_check:
+        from ._estimate import check_memory
+
+        check_memory(spec)
     run = _Run(spec, algorithm, words)
+    run.threads = _check_threads(threads, run)
     meta = run.meta(seed if seed is not None else [int(v) for v in words])
     every = spec.run.checkpoint_every_s if checkpoint_every_s is None else checkpoint_every_s
     ck = Path(checkpoint) if checkpoint is not None else None

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import math
 
-from compare import compare_beds, read_bed, write_report
+from compare import read_bed
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -12,7 +13,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "compare", help="compare predicted beds with a measured bed (tables + HTML report)",
         description="Measure every bed with the one metrics module, group the predicted beds by "
                     "source (digipac, digicgp, ...), average their repeats, and write metrics.csv, "
-                    "errors.csv, radial.csv, axial.csv, summary.json and report.html into --out.")
+                    "errors.csv, radial.csv, axial.csv, summary.json and report.html into --out; "
+                    "beds with a particle table (simulated, or segmented by bedscan segment) are "
+                    "also compared by pellet orientation, and the report draws the measured and "
+                    "the first predicted bed in 3-D.")
     p.add_argument("--measured", required=True, metavar="M.tif", help="the measured (scanned) bed")
     p.add_argument("--predicted", required=True, nargs="+", metavar="P.tif",
                    help="predicted beds; beds of one source are repeats")
@@ -23,26 +27,33 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--reference", default="auto", metavar="BED|auto|none",
                    help="show the paper's values of this bed (TA1, TA2, OA1, OA2); 'auto' (default) "
                         "when the measured geometry matches one; 'none' never")
+    p.add_argument("--no-picture", action="store_true", help="no 3-D picture of the beds")
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     measured = read_bed(args.measured)
     predicted = [read_bed(p) for p in args.predicted]
-    comparison = compare_beds(measured, predicted, n_rings=args.rings,
-                              radial_slices=args.radial_slices, labels=list(args.predicted),
-                              measured_label=str(args.measured))
+    from bedscan.workflows import compare_report
+
     reference = None if args.reference.lower() == "none" else args.reference
-    files = write_report(comparison, args.out, reference=reference)
+    comparison, files = compare_report(measured, predicted, args.out, labels=list(args.predicted),
+                                       measured_label=str(args.measured), n_rings=args.rings,
+                                       radial_slices=args.radial_slices, reference=reference,
+                                       picture=not args.no_picture)
     m = comparison.measured
     for w in comparison.warnings:
         print(f"warning: {w}")
-    print(f"measured {args.measured}: bulk voidage {m.bulk.voidage:.4f}"
+    bulk = f"{m.bulk.voidage:.4f}" if m.bulk.available else "unavailable"
+    print(f"measured {args.measured}: bulk voidage {bulk}"
           + (f" (paper's bed {files.reference_bed})" if files.reference_bed else ""))
     for g in comparison.groups:
         e = g.errors
-        sd = f" +- {g.bulk_sd:.4f}" if g.n > 1 else ""
-        print(f"{g.source:>9} (n={g.n}): bulk {g.bulk_mean:.4f}{sd}, error {e.bulk_percent_error:+.2f} %, "
+        sd = f" +- {g.bulk_sd:.4f}" if g.n > 1 and math.isfinite(g.bulk_sd) else ""
+        mean = f"{g.bulk_mean:.4f}{sd}" if math.isfinite(g.bulk_mean) else "unavailable"
+        error = (f"{e.bulk_percent_error:+.2f} %" if math.isfinite(e.bulk_percent_error)
+                 else "unavailable")
+        print(f"{g.source:>9} (n={g.n}): bulk {mean}, error {error}, "
               f"radial MAE {e.radial_mae:.4f}, RMSE {e.radial_rmse:.4f}")
     print(f"report: {files.html}")
     return 0

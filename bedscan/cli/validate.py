@@ -41,6 +41,21 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rings", type=int, default=50, help="radial rings (default 50)")
     p.add_argument("--radial-slices", choices=("all", "bulk"), default="all",
                    help="rings over every slice below the free surface (default, the paper) or the bulk slices")
+    p.add_argument("--window-mm", type=float, default=50.0,
+                   help="measure the paper's beds over sections from the floor to this height "
+                        "(default 50: the paper's 50 sections of 1 mm; 0: the whole bed)")
+    p.add_argument("--calibration", metavar="CALIBRATION.json", default=None,
+                   help="a 'bedscan calibrate --leave-one-out' result: its leave-one-out table "
+                        "is reported and judged")
+    p.add_argument("--plain-ratios", default="", metavar="R1,R2,...",
+                   help="with --plain: also plain tubes at these column/pellet diameter ratios D/d")
+    p.add_argument("--sensitivity", action="store_true",
+                   help="DigiCGP of TA1 and OA1 at pellet L/D 1.25 and 1.5 and with the tubes on "
+                        "circles of 11 and 13 mm")
+    p.add_argument("--measured", action="append", default=[], metavar="NAME=BED.tif",
+                   help="a segmented scan of one of the beds (bedscan segment): its pellet orientation and "
+                        "count are shown beside the predictions (repeatable)")
+    p.add_argument("--no-picture", action="store_true", help="no 3-D picture of the beds")
     p.set_defaults(run=run)
 
 
@@ -51,7 +66,8 @@ def _spec(name: str):
 
 
 def run(args: argparse.Namespace) -> int:
-    from bedscan.workflows import run_validation
+    from bedscan.workflows import run_validation, sensitivity_cases
+    from bedscan.workflows.calibrate import read_leave_one_out
     from compare import write_validation
 
     t0 = time.perf_counter()
@@ -59,7 +75,18 @@ def run(args: argparse.Namespace) -> int:
     beds = [_spec(n.strip()) for n in args.beds.split(",") if n.strip()]
     plain = [_spec(n) for n in PLAIN_BEDS] if args.plain else []
     res_bed = None if args.skip_resolution else _spec(RESOLUTION_BED)
+    ratios = parse_numbers(args.plain_ratios, "--plain-ratios") if args.plain_ratios else []
+    loo = read_leave_one_out(args.calibration) if args.calibration else []
+    sensitivity = sensitivity_cases(beds) if args.sensitivity else []
 
+    from compare import BedError, read_bed
+
+    measured = {}
+    for item in args.measured:
+        name, sep, path = item.partition("=")
+        if not sep or not name.strip() or not path.strip():
+            raise BedError(f"--measured {item!r}: expected NAME=BED.tif")
+        measured[name.strip()] = read_bed(path.strip())
     Path(args.out).mkdir(parents=True, exist_ok=True)  # fail before the packing, not after it
 
     def progress(line: str) -> None:
@@ -68,7 +95,10 @@ def run(args: argparse.Namespace) -> int:
     result = run_validation(beds, plain=plain, repeats=args.repeats, jobs=args.jobs, seed=args.seed,
                             voxels_per_dp=args.voxels_per_dp, resolution_bed=res_bed,
                             resolutions=resolutions, resolution_repeats=args.resolution_repeats,
-                            n_rings=args.rings, radial_slices=args.radial_slices, progress=progress)
+                            n_rings=args.rings, radial_slices=args.radial_slices, measured=measured,
+                            picture=not args.no_picture, progress=progress,
+                            window_mm=args.window_mm if args.window_mm > 0 else None,
+                            plain_ratios=ratios, sensitivity=sensitivity, leave_one_out=loo)
     files = write_validation(result, args.out)
     for b in result.beds:
         cgp, pac = b.group("digicgp"), b.group("digipac")

@@ -9,17 +9,19 @@ them; :func:`compare.write_validation` writes the report.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
 from dataclasses import dataclass
-from typing import Any, Callable, Literal, Sequence
+from typing import Any, Callable, Literal, Mapping, Sequence
 
-from compare import (Bed, BedRepeats, Reference, ValidationError, ValidationResult, bulk_voidage,
-                     load_reference, validation_from_beds)
+from bedscan import PictureError, pictures_side_by_side
+from compare import (PAPER_WINDOW_MM, Bed, BedRepeats, BedscanError, Reference, ValidationError,
+                     ValidationResult, bulk_voidage, load_reference, orientation, validation_from_beds)
 from simulate import ALGORITHMS, BedSpec, executor, pack_repeat, spec_to_dict, spec_with
 
-__all__ = ["run_validation"]
+__all__ = ["run_validation", "sensitivity_cases", "SENSITIVITY_BEDS"]
 
 log = logging.getLogger(__name__)
 
@@ -33,6 +35,40 @@ class _Job:
     algorithm: str
     base_seed: int
     cost: float
+
+
+SENSITIVITY_BEDS = ("TA1", "OA1")
+"""The beds of :func:`sensitivity_cases`."""
+
+
+def sensitivity_cases(beds: Sequence[BedSpec]) -> list[tuple[str, str, Any]]:
+    """The standard sensitivity variants of ``run_validation(..., sensitivity=...)``.
+
+    For each of :data:`SENSITIVITY_BEDS` among ``beds``: pellet length
+    1.25 and 1.5 dp, and, for a bed with tubes, the tubes on circles of 11
+    and 13 mm.
+
+    Examples
+    --------
+    >>> from simulate import load_spec, spec_path
+    >>> for case in sensitivity_cases([load_spec(spec_path(n)) for n in ("TA1", "TA2")]):
+    ...     print(case)
+    ('TA1', 'particle.length_mm', 10.75)
+    ('TA1', 'particle.length_mm', 12.9)
+    ('TA1', 'tubes.radial_mm', 11.0)
+    ('TA1', 'tubes.radial_mm', 13.0)
+    """
+    by_name = {b.name: b for b in beds}
+    cases: list[tuple[str, str, Any]] = []
+    for name in SENSITIVITY_BEDS:
+        spec = by_name.get(name)
+        if spec is None:
+            continue
+        dp = spec.particle.diameter_mm
+        cases += [(name, "particle.length_mm", round(r * dp, 6)) for r in (1.25, 1.5)]
+        if spec.tubes:
+            cases += [(name, "tubes.radial_mm", c) for c in (11.0, 13.0)]
+    return cases
 
 
 def _pack_job(job: _Job) -> tuple[_Key, Bed, float]:
@@ -67,7 +103,11 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
                    resolution_bed: BedSpec | None = None, resolutions: Sequence[float] = (8, 12, 16, 24),
                    resolution_repeats: int | None = None, n_rings: int = 50,
                    radial_slices: Literal["bulk", "all"] = "all", reference: Reference | None = None,
-                   progress: Callable[[str], None] | None = None) -> ValidationResult:
+                   measured: Mapping[str, Bed] | None = None, picture: bool = True,
+                   progress: Callable[[str], None] | None = None,
+                   window_mm: float | None = PAPER_WINDOW_MM, plain_ratios: Sequence[float] = (),
+                   sensitivity: Sequence[tuple[str, str, Any]] = (),
+                   leave_one_out: Sequence[Mapping[str, Any]] = ()) -> ValidationResult:
     """Pack the paper's beds (and plain tubes, and a resolution series) and measure them.
 
     Parameters
@@ -101,8 +141,29 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
         every slice below the free surface) or the bulk slices.
     reference : Reference, optional
         The paper's values (default :func:`compare.load_reference`).
+    measured : mapping of bed name to Bed, optional
+        Measured beds with a particle table (scanned beds after
+        :func:`bedscan.segment`) of some of ``beds``: their orientation and
+        pellet count are shown beside the predictions.
+    picture : bool, optional
+        Draw one DigiCGP and one DigiPac repeat of the first bed in 3-D (the
+        report's ``plot-3d``); skipped with a warning where this machine has
+        no off-screen OpenGL context.
     progress : callable, optional
         Called with one line per finished repeat.
+    window_mm : float or None, optional
+        Measurement window of the paper's beds (default the paper's 50 mm).
+    plain_ratios : sequence of float, optional
+        Column-to-pellet diameter ratios ``D/d``: each plain bed is also
+        packed in a column of ``D/d`` pellet diameters (named
+        ``NAME_Dd<ratio>``) and compared with the correlations.
+    sensitivity : sequence of (bed, parameter, value), optional
+        DigiCGP-only variants of the paper's beds (a dotted spec parameter
+        and its value, e.g. ``("TA1", "particle.length_mm", 10.75)``;
+        ``"tubes.radial_mm"`` moves every tube to that circle), tabulated
+        against the unchanged bed.
+    leave_one_out : sequence of mapping, optional
+        The leave-one-out rows of a calibration, tabulated and judged.
 
     Returns
     -------
@@ -129,12 +190,39 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
                                   f"{list(reference.table1.index)}")
     if not beds and not plain and resolution_bed is None:
         raise ValidationError("nothing to validate: no beds, no plain beds, no resolution series")
+    measured = dict(measured or {})
+    for name, bed in measured.items():
+        if name not in {s.name for s in beds}:
+            raise ValidationError(f"measured bed {name!r}: not one of the beds validated "
+                                  f"{[s.name for s in beds]}")
+        if bed.particles is None or len(bed.particles) == 0:
+            raise ValidationError(f"measured bed {name!r}: has no particle table (run bedscan segment "
+                                  f"on the scanned bed first)")
 
     def at(spec: BedSpec, vpd: float | None) -> BedSpec:
         return spec if vpd is None else spec_with(spec, "lattice.voxels_per_dp", float(vpd))
 
     main = [at(s, voxels_per_dp) for s in beds]
     plain_specs = [at(s, voxels_per_dp) for s in plain]
+    for s in list(plain_specs):
+        for ratio in plain_ratios:
+            if not (isinstance(ratio, (int, float)) and math.isfinite(ratio) and ratio > 1):
+                raise ValidationError(f"plain D/d {ratio!r}: expected a number > 1")
+            d = spec_with(s, "column.diameter_mm", float(ratio) * s.particle.diameter_mm)
+            plain_specs.append(spec_with(d, "name", f"{s.name}_Dd{ratio:g}"))
+    by_name = {s.name: s for s in main}
+    variants = []
+    for bed_name, pname, value in sensitivity:
+        if bed_name not in by_name:
+            raise ValidationError(f"sensitivity bed {bed_name!r}: not among the validated beds "
+                                  f"{sorted(by_name)}")
+        if pname == "tubes.radial_mm":      # every tube moved to this circle
+            v = spec_with(by_name[bed_name], "tubes",
+                          [{**spec_to_dict(by_name[bed_name])["tubes"][i], "radial_mm": float(value)}
+                           for i in range(len(by_name[bed_name].tubes))])
+        else:
+            v = spec_with(by_name[bed_name], pname, value)
+        variants.append((bed_name, pname, value, spec_with(v, "name", f"{bed_name}:{pname}={value}")))
     jobs_by_key: dict[_Key, _Job] = {}
     specs_by_key: dict[tuple[str, float], BedSpec] = {}
 
@@ -160,6 +248,8 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
             s = at(resolution_bed, vpd)
             res_specs.append(s)
             add(s, "digicgp", res_n)
+    for *_, v in variants:
+        add(v, "digicgp", repeats)
     log.info("validation: %d packing jobs on %d worker(s)", len(jobs_by_key), jobs)
     packed = _run_jobs(list(jobs_by_key.values()), jobs, progress)
 
@@ -176,10 +266,31 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
         "resolution_repeats": res_n if resolution_bed is not None else None,
         "resolutions": [float(v) for v in resolutions] if resolution_bed is not None else [],
     }
-    return validation_from_beds(
+    result = validation_from_beds(
         [repeats_of(s, repeats) for s in main], [repeats_of(s, repeats) for s in plain_specs],
         resolution_bed=None if resolution_bed is None else resolution_bed.name,
         resolution={float(s.lattice.voxels_per_dp): repeats_of(s, res_n, ("digicgp",)).beds["digicgp"]
                     for s in res_specs},
         resolution_voxels_per_dp=None if resolution_bed is None else float(resolution_bed.lattice.voxels_per_dp),
-        n_rings=n_rings, radial_slices=radial_slices, reference=reference, parameters=parameters)
+        n_rings=n_rings, radial_slices=radial_slices, reference=reference, parameters=parameters,
+        window_mm=window_mm, leave_one_out=leave_one_out,
+        sensitivity=[(b, pn, val, repeats_of(v, repeats, ("digicgp",)).beds["digicgp"])
+                     for b, pn, val, v in variants])
+    extra: dict[str, Any] = {}
+    if measured:
+        oriented = {}
+        for name, bed in measured.items():
+            try:
+                z = bulk_voidage(bed).z_range_mm
+            except BedscanError as exc:
+                raise ValidationError(f"measured bed {name!r}: {exc}") from None
+            oriented[name] = orientation([bed], [z])
+        extra["measured_orientation"] = oriented
+    if picture and result.beds:
+        first = result.beds[0]
+        views = [(f"{first.name}, {alg}", first.group(alg).beds[0].bed) for alg in ("digicgp", "digipac")]
+        try:
+            extra["picture_png"] = pictures_side_by_side(views, size=(800, 600))
+        except PictureError as exc:
+            log.warning("validation report without a 3-D picture: %s", exc)
+    return dataclasses.replace(result, **extra) if extra else result
