@@ -206,6 +206,13 @@ def coarse_wall(grey: np.ndarray, *, r_min_frac: float = 0.2, r_max_frac: float 
     return ((cy_s + 0.5) * scale[0] - 0.5, (cx_s + 0.5) * scale[1] - 0.5, r_s * 0.5 * (scale[0] + scale[1]))
 
 
+def _normal_equations(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(a.T a, a.T b)`` summed row after row in a fixed order (no BLAS), so a fit gives the
+    same bits whatever the arrays' alignment or the BLAS library's threads."""
+    a = np.ascontiguousarray(a, np.float64)
+    return (a[:, :, None] * a[:, None, :]).sum(axis=0), (a * np.asarray(b, np.float64)[:, None]).sum(axis=0)
+
+
 def fit_circle(y: np.ndarray, x: np.ndarray, *, radius: float | None = None,
                init: tuple[float, float, float] | None = None,
                iterations: int = 20) -> tuple[float, float, float]:
@@ -240,7 +247,7 @@ def fit_circle(y: np.ndarray, x: np.ndarray, *, radius: float | None = None,
         A = np.column_stack([2 * x, 2 * y, np.ones_like(x)])
         rhs = x * x + y * y
         try:
-            sol = np.linalg.solve(A.T @ A, A.T @ rhs)
+            sol = np.linalg.solve(*_normal_equations(A, rhs))
         except np.linalg.LinAlgError:
             sol = np.linalg.lstsq(A, rhs, rcond=None)[0]
         cx, cy = float(sol[0]), float(sol[1])
@@ -258,7 +265,8 @@ def fit_circle(y: np.ndarray, x: np.ndarray, *, radius: float | None = None,
         else:
             J = np.column_stack([-dy / d, -dx / d])
         try:
-            step = np.linalg.solve(J.T @ J, -(J.T @ res))
+            jtj, jtr = _normal_equations(J, res)
+            step = np.linalg.solve(jtj, -jtr)
         except np.linalg.LinAlgError:
             break
         cy += float(step[0])

@@ -379,8 +379,11 @@ def scan_confidence(wall: WallFit, tubes: TubeFit, seg: _Segmented) -> dict[str,
     if wall.method.startswith("gradient Hough"):
         reasons.append("too few sections for the change map: wall found by the gradient fallback")
     for i, (sc, cov) in enumerate(zip(tubes.scores, tubes.coverage)):
-        if sc < 0.45 or cov < 0.6:
-            reasons.append(f"tube {i + 1} weak (still-disc score {sc:.2f}, edge coverage {100 * cov:.0f}%)")
+        if sc < 0.45 or cov < 0.7:
+            reasons.append(f"tube {i + 1} weak (score {sc:.2f}, edge coverage {100 * cov:.0f}%)")
+    for i, lost in enumerate(tubes.lost):
+        if lost > 0.1 * len(seg.records):
+            reasons.append(f"tube {i + 1} lost on {lost} of {len(seg.records)} sections")
     if tubes.counted.startswith("counted") and len(tubes.candidates) > len(tubes.ref):
         nxt = tubes.candidates[len(tubes.ref)]
         if nxt >= 0.3:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -23,23 +23,36 @@ import numpy as np
 
 from ._geometry import CircleFit, coarse_wall, noise_sigma, refine_circle
 from ._load import ScanError, Sections
-from ._stackgeom import (MIN_SECTIONS, band_roughness, change_map, packing_circle,
-                         refine_edge_circle, still_discs, wall_steps)
+from ._stackgeom import (CONSTANCY_MAX, _colour_gradient, COVERAGE_MIN, MIN_SECTIONS, STILLNESS_MAX, band_roughness,
+                         StillDisc, change_map, measure_disc, packing_circle, refine_edge_circle,
+                         still_discs, wall_steps)
 
 __all__ = ["WallFit", "TubeFit", "fit_wall", "fit_tubes", "geometry_record", "read_geometry",
            "GEOMETRY_FORMAT", "TUBE_SCORE_MIN", "ROUGHNESS_MAX"]
 
 GEOMETRY_FORMAT = "bedscan-scan-geometry/1"
 
-TUBE_SCORE_MIN = 0.35
-"""Smallest still-disc score of a tube (change round it less change inside, over the packing's)."""
+TUBE_SCORE_MIN = 0.15
+"""Smallest score of a tube (edge coverage x (1 - stillness) x symmetry; see ``StillDisc``)."""
 
 ROUGHNESS_MAX = 0.1
 """Largest band roughness (over the phase contrast) of the material just outside the inner wall."""
 
 _MAD = 1.4826
 
+GEOMETRY_GRID_PX = 2.0 ** -16
+"""Fitted geometry (wall circles, tube centres; rotations in radians) is rounded to this grid
+before it is used or stored: the last bits of a floating-point fit may depend on how the
+machine's vector units happened to group a sum, and a scan must give the same bytes every run."""
+
 ProgressFn = Callable[[str, int, int], None]
+
+
+def quantise(v):
+    """``v`` (float or array) rounded to :data:`GEOMETRY_GRID_PX` (exact in binary)."""
+    if isinstance(v, np.ndarray):
+        return np.round(v / GEOMETRY_GRID_PX) * GEOMETRY_GRID_PX
+    return float(round(float(v) / GEOMETRY_GRID_PX) * GEOMETRY_GRID_PX)
 
 
 def _robust(values: np.ndarray) -> tuple[float, float]:
@@ -82,8 +95,11 @@ class TubeFit:
     rotations: np.ndarray
     scores: list[float]
     coverage: list[float]
+    """Per tube: the share of its circle with an edge on the sections' mean gradient."""
     candidates: list[float]
     counted: str
+    lost: list[int] = field(default_factory=list)
+    """Per tube: the sections on which template matching lost it."""
 
 
 def _scale_of(shape: tuple[int, int]) -> int:
@@ -175,15 +191,20 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
     for k in range(n):
         if abs(radii[k] - r_med) > r_tol:
             flags[k].append("wall-radius")
-        # the bore is one cylinder: with its radius known, the centre is fitted again alone
+        # the bore is one cylinder: with its radius known, the centre is fitted again alone, on
+        # each profile's strongest edge near that circle (a faint wall edge against the resin
+        # then still counts beside the strong one where pellets touch the wall)
         # a slice whose own radius strayed starts from a worse centre: a wider window
         hw = 3.0 if abs(radii[k] - r_med) <= r_tol else 3.0 + abs(radii[k] - r_med)
         refit = refine_edge_circle(secs.images[k], fits[k].cy, fits[k].cx, r_med, inner_px=hw,
-                                   outer_px=hw, radius=r_med, level=fits[k].level, smooth_px=smooth)
+                                   outer_px=hw, radius=r_med, level=fits[k].level, smooth_px=smooth,
+                                   pick="strongest")
         if refit is not None and refit.support >= 0.5:
             fits[k] = refit
         else:
             flags[k].append("wall-refit")
+    r_med = quantise(r_med)
+    fits = [replace(f, cy=quantise(f.cy), cx=quantise(f.cx), r=quantise(f.r)) for f in fits]
     centres = np.array([[f.cy, f.cx] for f in fits])
     rms = np.array([f.rms_px for f in fits])
     rms_med, rms_mad = _robust(rms)
@@ -201,7 +222,7 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
                "rms_px_median": rms_med, "radius_mad_px": r_mad,
                "band_roughness": None if not math.isfinite(rough) else rough}
     return WallFit(fits=fits, free_r=radii, radius_px=r_med, radius_mad_px=r_mad, centres=centres,
-                   ref=(float(c_med[0]), float(c_med[1])), flags=flags, method=method,
+                   ref=(quantise(c_med[0]), quantise(c_med[1])), flags=flags, method=method,
                    smooth_px=smooth, quality=quality)
 
 
@@ -224,22 +245,26 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
                         f"{n} section(s) are too few (at least {MIN_SECTIONS})")
     sc = 2 if tube_r >= 20 else 1
     shifts = wall.centres - np.array(c_ref)
-    change, mean = change_map(secs.images, shifts=shifts, scale=sc)
+    change, mean, dev, grad = change_map(secs.images, shifts=shifts, scale=sc, with_sections=True)
     want = 8 if n_tubes is None else n_tubes
-    cands, _base = still_discs(change, c_ref, r_med, tube_r, want + 6, scale=sc)
-    # a tube also has an edge all round at its radius on the registered mean image (where it
-    # is sharp); a patch of resin that happens to stay still has none
-    edged = []
-    for cd in cands:
-        f = refine_edge_circle(mean, (cd.cy + 0.5) / sc - 0.5, (cd.cx + 0.5) / sc - 0.5, tube_r / sc,
-                               inner_px=3.0, outer_px=3.0, radius=tube_r / sc, pick="strongest",
-                               n_angles=120, passes=2, smooth_px=1.0)
-        if f is not None and f.support >= 0.6 and f.rms_px <= 1.0:
-            edged.append(cd)
-    cands = edged
+    places, maps = still_discs(change, mean, dev, grad, c_ref, r_med, tube_r, want + 6, scale=sc)
+    measured: list[StillDisc] = []
+    for py, px in places:
+        # each place to the tube's centre by its half-turn symmetry on the sections' median, then
+        # measured there
+        py, px, sym = _symmetric_centre(secs, wall, py, px, tube_r)
+        if maps is not None:
+            measured.append(measure_disc(maps, py, px, tube_r, symmetry=sym))
+    measured.sort(key=lambda c: (-c.score, -c.coverage))
+    # tubes do not overlap: a place closer than two radii to a better one is that one, or nothing
+    cands: list[StillDisc] = []
+    for c in measured:
+        if all(math.hypot(c.cy - b.cy, c.cx - b.cx) >= 1.8 * tube_r for b in cands):
+            cands.append(c)
     scores = [c.score for c in cands]
-    strong = [c for c in cands if c.score >= TUBE_SCORE_MIN]
-    listing = ", ".join(f"{v:.2f}" for v in scores[:(want + 1)])
+    strong = [c for c in cands if c.ok and c.score >= TUBE_SCORE_MIN]
+    listing = ", ".join(f"{c.score:.2f} (edge {100 * c.coverage:.0f}%, still {c.stillness:.2f}, "
+                        f"same {c.constancy:.2f}, round {c.symmetry:.2f})" for c in cands[:(want + 1)])
     if n_tubes is None:
         # a tube is a clear still disc: at least 0.6 of the best one's score
         chosen = [c for c in strong if c.score >= 0.6 * strong[0].score] if strong else []
@@ -248,12 +273,12 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
         if len(strong) < n_tubes:
             raise ScanError(
                 f"{where}: expected {n_tubes} tube(s) of {tube_mm:g} mm, found {len(strong)} "
-                f"(still-disc scores of the best places {listing}; a tube scores >= "
-                f"{TUBE_SCORE_MIN:g}); check --tubes / --tube-mm")
+                f"(best places: score {listing}; a tube has an edge on >= {100 * COVERAGE_MIN:.0f}% "
+                f"of its circle, inside change <= {STILLNESS_MAX:g} and on every section <= "
+                f"{CONSTANCY_MAX:g} of the packing's); check --tubes / --tube-mm")
         extra = [c for c in strong[n_tubes:] if c.score >= 0.8 * strong[n_tubes - 1].score] \
             if n_tubes else strong
         if extra:
-            strong = strong[:n_tubes] + extra
             raise ScanError(
                 f"{where}: expected {n_tubes} tube(s) of {tube_mm:g} mm, found {len(strong)} "
                 f"still discs of that size (scores {', '.join(f'{c.score:.2f}' for c in strong)}); "
@@ -295,11 +320,55 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
                 pts.append((c_ref[0] + s_ * vx + c * vy, c_ref[1] + c * vx - s_ * vy))
             cons.append(tuple(np.median(np.array(pts), axis=0)) if pts else tubes_ref[i])
         tubes_ref = [(float(a), float(b)) for a, b in cons]
+    tubes_ref = [(quantise(a), quantise(b)) for a, b in tubes_ref]
+    per, rotations = quantise(per), quantise(rotations)
     if progress is not None:
         progress("tubes", n, n)
     return TubeFit(ref=tubes_ref, radius_px=tube_r, per_slice=per, rotations=rotations,
-                   scores=[c.score for c in chosen], coverage=[float(v) for v in cover.mean(axis=0)],
+                   scores=[c.score for c in chosen], coverage=[c.coverage for c in chosen],
+                   lost=[int(np.count_nonzero(~np.isfinite(per[:, i, 0]))) for i in range(nt)],
                    candidates=scores, counted=counted)
+
+
+def _symmetric_centre(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: float
+                      ) -> tuple[float, float, float]:
+    """The centre of the round thing near ``(cy, cx)`` (registered frame) on the sections' median.
+
+    A tube is round whatever it looks like: its patch matches itself turned
+    half a turn about its centre, and the best match of the turned copy lies
+    twice the centre's offset away (iterated to 0.05 px). Returns the centre
+    and the symmetry there: ``1 - |G - turned G|^2 / (2 |G - mean|^2)`` of the
+    patch's colour-gradient norm ``G`` over the tube and 2 px beyond (1 for a
+    round thing, about 0 for an unrelated patch).
+    """
+    half = int(math.ceil(tube_r + 2))
+    search = 5
+    yy, xx = np.mgrid[-half:half + 1, -half:half + 1]
+    disc = (np.hypot(yy, xx) <= tube_r + 1.0).astype(np.float32)
+    # a candidate may lie up to a third of the radius off the centre: the turned copy's match
+    # is twice that away
+    ss = max(search, int(math.ceil(0.7 * tube_r)))
+    for _ in range(6):
+        tmpl = _mean_patch(secs, wall, cy, cx, half + ss)
+        # a tube is round: the template matches itself turned half a turn about the tube's
+        # centre, so the best match of the turned copy is twice the centre's offset
+        rot = np.ascontiguousarray(tmpl[::-1, ::-1][ss:-ss, ss:-ss])
+        m = disc if tmpl.ndim == 2 else np.repeat(disc[:, :, None], tmpl.shape[2], axis=2)
+        res = cv2.matchTemplate(np.ascontiguousarray(tmpl), rot, cv2.TM_SQDIFF, mask=m)
+        dy, dx = _subpixel_min(res)
+        ey, ex = 0.5 * (dy - ss), 0.5 * (dx - ss)
+        cy, cx = cy + ey, cx + ex
+        if math.hypot(ey, ex) < 0.05:
+            break
+    # the symmetry of the patch's gradient norm (the tube's edge ring, whatever its colours;
+    # a light field's slope across the tube barely moves it) over the tube and two pixels beyond
+    big = int(math.ceil(tube_r + 5))
+    grad = _colour_gradient(_mean_patch(secs, wall, cy, cx, big))
+    yy, xx = np.mgrid[-big:big + 1, -big:big + 1]
+    inside = np.hypot(yy, xx) <= tube_r + 2.0
+    var = float(((grad - grad[inside].mean()) ** 2)[inside].sum())
+    mismatch = float(((grad - grad[::-1, ::-1]) ** 2)[inside].sum())
+    return cy, cx, 1.0 - mismatch / max(2.0 * var, 1e-12)
 
 
 def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: float
@@ -322,24 +391,14 @@ def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: fl
     qual = np.zeros(n)
     yy, xx = np.mgrid[-half:half + 1, -half:half + 1]
     disc = (np.hypot(yy, xx) <= tube_r + 1.0).astype(np.float32)
-    for _ in range(3):
-        tmpl = _mean_patch(secs, wall, cy, cx, half + search)
-        # a tube is round: the template matches itself turned half a turn about the tube's
-        # centre, so the best match of the turned copy is twice the centre's offset
-        rot = np.ascontiguousarray(tmpl[::-1, ::-1][search:-search, search:-search])
-        m = disc if tmpl.ndim == 2 else np.repeat(disc[:, :, None], tmpl.shape[2], axis=2)
-        res = cv2.matchTemplate(np.ascontiguousarray(tmpl), rot, cv2.TM_SQDIFF, mask=m)
-        dy, dx = _subpixel_min(res)
-        ey, ex = 0.5 * (dy - search), 0.5 * (dx - search)
-        cy, cx = cy + ey, cx + ex
-        if math.hypot(ey, ex) < 0.05:
-            break
+    cy, cx, _sym = _symmetric_centre(secs, wall, cy, cx, tube_r)
     tmpl = _mean_patch(secs, wall, cy, cx, half)
     mask = disc
     t3 = tmpl.reshape(tmpl.shape[0], tmpl.shape[1], -1)
     var = float(((t3 - t3[mask > 0].mean(axis=0)) ** 2)[mask > 0].sum())
     if tmpl.ndim == 3:
         mask = np.repeat(mask[:, :, None], tmpl.shape[2], axis=2)
+    tmpl_s = cv2.GaussianBlur(tmpl, (0, 0), 1.2).reshape(tmpl.shape)
     for k in range(n):
         sy, sx = cy - wall.ref[0] + wall.centres[k, 0], cx - wall.ref[1] + wall.centres[k, 1]
         y0, x0 = int(round(sy)) - half - search, int(round(sx)) - half - search
@@ -347,7 +406,8 @@ def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: fl
         if y0 < 0 or x0 < 0 or y1 > h or x1 > w:
             continue
         win = np.ascontiguousarray(secs.images[k][y0:y1, x0:x1].astype(np.float32))
-        res = cv2.matchTemplate(win, tmpl, cv2.TM_SQDIFF, mask=mask)
+        # the match on lightly smoothed copies: sensor and JPEG noise then move it less
+        res = cv2.matchTemplate(cv2.GaussianBlur(win, (0, 0), 1.2), tmpl_s, cv2.TM_SQDIFF, mask=mask)
         yj, xi = _subpixel_min(res)
         j, i = int(round(yj)), int(round(xi))
         if j in (0, res.shape[0] - 1) or i in (0, res.shape[1] - 1):

@@ -234,8 +234,9 @@ def _two_level_fields(vals: np.ndarray, jj: np.ndarray, ii: np.ndarray, shape: t
         hi = vals > tv
         if hi.sum() < 3 * A.shape[1] or (~hi).sum() < 3 * A.shape[1]:
             return None
-        c0 = np.linalg.lstsq(A[~hi], vals[~hi], rcond=None)[0]
-        c1 = np.linalg.lstsq(A[hi], vals[hi], rcond=None)[0]
+        a0, a1 = A[~hi], A[hi]
+        c0 = _solve(a0.T @ a0, a0.T @ vals[~hi])
+        c1 = _solve(a1.T @ a1, a1.T @ vals[hi])
         tv = 0.5 * (A @ c0 + A @ c1)
     lo_map, hi_map = _poly_field(c0, shape, degree), _poly_field(c1, shape, degree)
     gap = hi_map - lo_map

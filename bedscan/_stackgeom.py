@@ -23,11 +23,15 @@ this module uses:
   derivative noise within a window that ends just outside the coarse circle
   (so the wall's outer rim is never reached), and fitting a least-squares
   circle with outlier rejection.
-- **Tubes are still discs of the known radius inside the changing packing**
-  (:func:`still_discs`): on the change map of the wall-registered slices,
-  a disc template (still inside, changing in an annulus just outside) of the
-  known radius; a tube's score is the 20th percentile of the change round
-  the annulus less the median change inside, over the packing's median change.
+- **Tubes are still discs of the known radius, the same on every section**
+  (:func:`still_discs`, :func:`measure_disc`): candidates are places where
+  the sections' mean colour gradient has a ring of the known radius round an
+  inside that does not change; each is moved to the centre of its half-turn
+  symmetry and kept only if an edge runs round most of its circle, its
+  inside is still, its core matches the median on *every* section (an
+  upright pellet or a still patch of resin next to a tube is still on a few
+  sections, not all) and it is round (its median patch matches itself
+  turned half a turn).
 
 Fallback: with fewer than three sections there is no change to see; the
 scan then uses the gradient Hough search of :mod:`bedscan._geometry`,
@@ -47,6 +51,7 @@ from scipy.signal import fftconvolve
 from ._geometry import CircleFit, fit_circle
 
 __all__ = ["change_map", "packing_circle", "wall_steps", "band_roughness", "refine_edge_circle", "still_discs", "StillDisc",
+           "measure_disc", "DiscMaps", "COVERAGE_MIN", "STILLNESS_MAX", "CONSTANCY_MAX", "SYMMETRY_MIN",
            "MIN_SECTIONS"]
 
 MIN_SECTIONS = 3
@@ -56,7 +61,7 @@ _MAD = 1.4826
 
 
 def change_map(images: list[np.ndarray], *, shifts: np.ndarray | None = None, scale: int = 1,
-               max_slices: int = 24, mode: str = "std") -> tuple[np.ndarray, np.ndarray]:
+               max_slices: int = 24, with_sections: bool = False) -> tuple[np.ndarray, ...]:
     """Per-pixel spread of the values over the sections, and their mean image.
 
     The spread is the root-mean-square colour distance from the per-pixel
@@ -72,6 +77,9 @@ def change_map(images: list[np.ndarray], *, shifts: np.ndarray | None = None, sc
         Reduction factor of the output.
     max_slices : int, optional
         At most this many sections, spread evenly over the stack.
+    with_sections : bool, optional
+        Also return each section's distance from the median, ``(K, M', N')``, and
+        the sections' mean colour-gradient norm ``(M', N')``.
     """
     n = len(images)
     pick = np.unique(np.linspace(0, n - 1, min(n, max_slices)).round().astype(int))
@@ -93,7 +101,11 @@ def change_map(images: list[np.ndarray], *, shifts: np.ndarray | None = None, sc
     hp = np.stack([x - cv2.GaussianBlur(x, (0, 0), sigma).reshape(x.shape) for x in a])
     med = np.median(hp, axis=0)
     dev = np.sqrt(((hp - med[None]) ** 2).sum(axis=3))  # (K, sh, sw)
-    return np.sqrt((dev ** 2).mean(axis=0)).astype(np.float32), a.mean(axis=0).astype(np.float32)
+    spread = np.sqrt((dev ** 2).mean(axis=0)).astype(np.float32)
+    if with_sections:
+        grad = np.mean([_colour_gradient(x) for x in a], axis=0).astype(np.float32)
+        return spread, a.mean(axis=0).astype(np.float32), dev.astype(np.float32), grad
+    return spread, a.mean(axis=0).astype(np.float32)
 
 
 def packing_circle(change: np.ndarray, *, scale: int = 1, n_rays: int = 360,
@@ -362,59 +374,145 @@ def band_roughness(image: np.ndarray, cy: float, cx: float, r: float, *, inner_p
 
 @dataclass(frozen=True)
 class StillDisc:
-    """A still disc of the tube radius inside the changing packing (full-resolution px)."""
+    """A tube candidate: a still disc of the tube radius inside the changing packing.
+
+    Centre in full-resolution px. ``coverage``: the share of the circle with
+    an edge on the stack's mean image; ``stillness``: the median change inside
+    over the packing's; ``constancy``: the worst section's change in the
+    disc's core over the packing's; ``symmetry``: how well the sections'
+    median patch matches itself turned half a turn about the centre (1 for a
+    perfectly round thing); ``score``: ``coverage * (1 - stillness) *
+    symmetry`` (0 when a gate fails); ``ok``: every gate passed.
+    """
 
     cy: float
     cx: float
     score: float
+    coverage: float = 0.0
+    stillness: float = 1.0
+    constancy: float = float("inf")
+    symmetry: float = 0.0
+    ok: bool = False
 
 
-def still_discs(change: np.ndarray, centre: tuple[float, float], wall_r: float, tube_r: float,
-                n_max: int, *, scale: int = 1) -> tuple[list[StillDisc], float]:
-    """The ``n_max`` best still discs of radius ``tube_r`` inside the wall, by score.
+COVERAGE_MIN = 0.6
+"""Smallest share of a tube's circle with an edge on the stack's mean image."""
 
-    ``change`` is the change map of the wall-registered sections, reduced by
-    ``scale``. Returns the discs and the packing's median change.
+STILLNESS_MAX = 0.5
+"""Largest median change inside a tube, over the packing's median change."""
+
+CONSTANCY_MAX = 0.8
+"""Largest change in a tube's core on any one section, over the packing's median change."""
+
+SYMMETRY_MIN = 0.35
+"""Smallest half-turn symmetry of a tube's median patch about its centre."""
+
+
+def _colour_gradient(img: np.ndarray) -> np.ndarray:
+    """Norm of the colour gradient (Sobel, per channel) of a lightly smoothed image."""
+    m = img if img.ndim == 3 else img[:, :, None]
+    sq = np.zeros(m.shape[:2], np.float32)
+    for ch in range(m.shape[2]):
+        c = cv2.GaussianBlur(np.ascontiguousarray(m[:, :, ch], np.float32), (0, 0), 1.0)
+        gx = cv2.Sobel(c, cv2.CV_32F, 1, 0, ksize=3) / 8.0
+        gy = cv2.Sobel(c, cv2.CV_32F, 0, 1, ksize=3) / 8.0
+        sq += gx * gx + gy * gy
+    return np.sqrt(sq)
+
+
+@dataclass
+class DiscMaps:
+    """What :func:`still_discs` and :func:`measure_disc` read, at the maps' ``scale``."""
+
+    change: np.ndarray
+    mean: np.ndarray
+    dev: np.ndarray
+    grad: np.ndarray
+    base: float
+    g_base: float
+    scale: int
+
+
+def still_discs(change: np.ndarray, mean: np.ndarray, dev: np.ndarray, grad: np.ndarray,
+                centre: tuple[float, float], wall_r: float, tube_r: float, n_max: int, *,
+                scale: int = 1) -> tuple[list[tuple[float, float]], DiscMaps | None]:
+    """Up to ``n_max`` places (full-resolution px) where a tube of radius ``tube_r`` may stand.
+
+    A tube, whatever it looks like (a ring of any colour, a rod of any grey,
+    a dark hole), is the same on every section and has its outer edge at the
+    known radius; an upright pellet or a patch of resin next to a tube may be
+    still on a few sections, but not on all. ``change``, ``mean``, ``dev`` and
+    ``grad`` are :func:`change_map`'s outputs on the wall-registered sections
+    (reduced by ``scale``): the places are where the sections' mean gradient
+    has a ring of the tube's radius round a still inside, best first. (The
+    gradient of the mean image would not do: a tube wall whose grey matches
+    the packing's average has no edge there.) Returns them and the
+    maps for :func:`measure_disc` (None when no place fits inside the wall).
     """
-    g = cv2.GaussianBlur(change.astype(np.float32), (0, 0), 1.0).astype(np.float64)
+    g = cv2.GaussianBlur(change.astype(np.float32), (0, 0), 1.0)
     rt = tube_r / scale
-    n = int(math.ceil(rt + 7))
+    n = int(math.ceil(rt + 3))
     yy, xx = np.mgrid[-n:n + 1, -n:n + 1]
     d = np.hypot(yy, xx)
-    r_in, r_out = rt + max(2.0, 0.2 * rt), rt + max(5.0, 0.6 * rt)
-    n = int(math.ceil(r_out + 2))
-    yy, xx = np.mgrid[-n:n + 1, -n:n + 1]
-    d = np.hypot(yy, xx)
+    ring = np.maximum(0.0, 1.0 - np.abs(d - rt))
+    ring /= ring.sum()
     disc = (d <= max(rt - 2.0, 1.0)).astype(np.float64)
-    ring = ((d >= r_in) & (d <= r_out)).astype(np.float64)
-    kern = ring / ring.sum() - disc / disc.sum()
-    resp = fftconvolve(g, kern[::-1, ::-1], mode="same")
+    disc /= disc.sum()
     h, w = g.shape
     cy, cx = (centre[0] + 0.5) / scale - 0.5, (centre[1] + 0.5) / scale - 0.5
     jj, ii = np.mgrid[0:h, 0:w]
     dist = np.hypot(jj - cy, ii - cx)
-    allowed = dist <= wall_r / scale - r_out - 2.0
+    allowed = dist <= wall_r / scale - rt - 2.0
     packing = dist <= wall_r / scale - 3.0
     if not allowed.any():
-        return [], 1.0
+        return [], None
     base = max(float(np.median(g[packing])), 1e-9)
-    work = np.where(allowed, resp, -np.inf)
-    ang = np.linspace(0, 2 * np.pi, 72, endpoint=False)
-    out: list[StillDisc] = []
+    g_base = max(float(np.median(grad[packing])), 1e-9)
+    # an edge all round counts, not a strong edge on part of the ring: the gradient is capped
+    # at three times the packing's median before the ring template sums it
+    edge = fftconvolve(np.minimum(grad, 3.0 * g_base), ring[::-1, ::-1], mode="same")
+    inside_change = fftconvolve(g, disc[::-1, ::-1], mode="same")
+    work = np.where(allowed & (inside_change <= STILLNESS_MAX * base), edge, -np.inf)
+    out: list[tuple[float, float]] = []
     for _ in range(n_max):
         k = int(np.argmax(work))
         j, i = divmod(k, w)
         if not np.isfinite(work[j, i]):
             break
-        rv = []
-        for rr in np.linspace(r_in, r_out, 4):
-            rv.append(cv2.remap(g.astype(np.float32), (i + rr * np.cos(ang)).astype(np.float32)[None, :],
-                                (j + rr * np.sin(ang)).astype(np.float32)[None, :], cv2.INTER_LINEAR,
-                                borderMode=cv2.BORDER_REPLICATE)[0])
-        ring_v = np.mean(rv, axis=0)
-        inside = g[(np.hypot(jj - j, ii - i) <= max(rt - 2.0, 1.0))]
-        score = (float(np.percentile(ring_v, 20)) - float(np.median(inside))) / base
-        out.append(StillDisc(cy=(j + 0.5) * scale - 0.5, cx=(i + 0.5) * scale - 0.5, score=score))
-        work[np.hypot(jj - j, ii - i) < 1.5 * rt] = -np.inf
-    out.sort(key=lambda c: -c.score)
-    return out, base
+        work[np.hypot(jj - j, ii - i) < 0.8 * rt] = -np.inf
+        out.append(((j + 0.5) * scale - 0.5, (i + 0.5) * scale - 0.5))
+    return out, DiscMaps(change=g, mean=mean, dev=dev, grad=grad, base=base, g_base=g_base, scale=scale)
+
+
+def measure_disc(maps: DiscMaps, cy: float, cx: float, tube_r: float, symmetry: float = 1.0
+                 ) -> StillDisc:
+    """Edge coverage, stillness and constancy of a disc of radius ``tube_r`` at ``(cy, cx)``
+    (full-resolution px) on :func:`still_discs`' maps; see :class:`StillDisc`."""
+    sc = maps.scale
+    rt = tube_r / sc
+    fy, fx = (cy + 0.5) / sc - 0.5, (cx + 0.5) / sc - 0.5
+    ang = np.linspace(0, 2 * np.pi, 180, endpoint=False)
+    strength = np.max([cv2.remap(maps.grad, (fx + rr * np.cos(ang)).astype(np.float32)[None, :],
+                                 (fy + rr * np.sin(ang)).astype(np.float32)[None, :],
+                                 cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0]
+                       for rr in np.arange(rt - 1.0, rt + 1.01, 0.5)], axis=0)
+    level = max(1.0 * maps.g_base, 0.4 * float(np.percentile(strength, 75)))
+    coverage = float(np.mean(strength >= level))
+    h, w = maps.change.shape
+    n = int(math.ceil(rt + 1))
+    j0, i0 = int(round(fy)), int(round(fx))
+    ys, xs = slice(max(j0 - n, 0), min(j0 + n + 1, h)), slice(max(i0 - n, 0), min(i0 + n + 1, w))
+    jj, ii = np.mgrid[ys, xs]
+    dd = np.hypot(jj - fy, ii - fx)
+    inner = dd <= max(rt - 2.0, 1.0)
+    core = dd <= max(0.6 * rt, 1.0)
+    if not core.any():
+        return StillDisc(cy=cy, cx=cx, score=0.0)
+    stillness = float(np.median(maps.change[ys, xs][inner])) / maps.base
+    constancy = max(float(np.percentile(maps.dev[q][ys, xs][core], 75))
+                    for q in range(maps.dev.shape[0])) / maps.base
+    ok = (coverage >= COVERAGE_MIN and stillness <= STILLNESS_MAX and constancy <= CONSTANCY_MAX
+          and symmetry >= SYMMETRY_MIN)
+    score = coverage * max(0.0, 1.0 - stillness) * max(symmetry, 0.0) if ok else 0.0
+    return StillDisc(cy=cy, cx=cx, score=score, coverage=coverage, stillness=stillness,
+                     constancy=constancy, symmetry=symmetry, ok=ok)

@@ -1,6 +1,7 @@
 """Every named render style, and a fixed set of random styles, rendered then scanned.
 
-Small stacks keep the suite quick (6 sections 4 mm apart, 384 x 384 frames);
+Short stacks keep the suite quick (6 sections 4 mm apart, in each style's own
+frame: 512 x 512, 1024 x 1024 for ``off-centre-1024``);
 ``benchmarks/bench_scan_styles.py`` runs the full-size frames and 100 random
 styles. Each scan is held to ``scan_figures.TARGETS``; a random style may
 instead be refused (one-line ScanError) or flagged (confidence ``low``), but
@@ -13,7 +14,7 @@ from bedscan import STYLES, ScanError, procedural_bed, render, scan
 
 from .scan_figures import misses, scan_figures
 
-SLICES, SLICE_MM, FRAME = 6, 4.0, 384
+SLICES, SLICE_MM = 6, 4.0
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +26,7 @@ def beds():
 
 
 def _run(bed, tmp_path, style, seed):
-    drawn = render(bed, tmp_path, rng=seed, style=style, image_px=FRAME)
+    drawn = render(bed, tmp_path, rng=seed, style=style)
     measured = scan(tmp_path, particle_mm=bed.particle_diameter_mm, slice_mm=SLICE_MM,
                     n_tubes=len(bed.inserts_mm))
     return drawn, measured

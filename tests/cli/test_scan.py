@@ -123,3 +123,34 @@ def test_grey_and_inverted_grey_stacks(stack, tmp_path):
     assert np.abs(slice_voidage(g).voidage - ref).max() < 0.01
     assert np.abs(slice_voidage(d).voidage - ref).max() < 0.01
     assert g.provenance["colour_weights"] == [1.0]
+
+
+def test_scan_gives_the_same_bytes_in_separate_processes(stack, tmp_path):
+    """Two processes, one with a single BLAS thread and its heap laid out differently (so
+    arrays land at other alignments): the same bed file, byte for byte, provenance included."""
+    import hashlib
+    import json
+    import os
+    import subprocess
+    import sys
+
+    run = ("import sys, numpy as np\n"
+           "junk = [np.empty(int(n)) for n in sys.argv[1].split(',')] if sys.argv[1] else []\n"
+           "from bedscan.cli import main\n"
+           "raise SystemExit(main(sys.argv[2:]))\n")
+    outs = []
+    for i, (pad, threads) in enumerate((("", None), ("3,1001,77,4097,13", "1"))):
+        out = tmp_path / f"bed{i}.tif"
+        env = dict(os.environ)
+        if threads:
+            env.update(OPENBLAS_NUM_THREADS=threads, OMP_NUM_THREADS=threads)
+        subprocess.run([sys.executable, "-c", run, pad, "scan", str(stack / "sections"), "--out", str(out),
+                        "--particle-mm", "8.6", "--tubes", "3"], check=True, env=env, capture_output=True)
+        outs.append(out)
+    a, b = (read_bed(p) for p in outs)
+    assert json.dumps(a.provenance, sort_keys=True) == json.dumps(b.provenance, sort_keys=True)
+    assert np.array_equal(a.phase, b.phase)
+    assert hashlib.sha256(outs[0].read_bytes()).digest() == hashlib.sha256(outs[1].read_bytes()).digest()
+    # the fitted geometry lies on the documented grid (2**-16 px)
+    for t in a.provenance["tubes"]:
+        assert t["cy_px"] * 2 ** 16 == round(t["cy_px"] * 2 ** 16)
