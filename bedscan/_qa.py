@@ -190,7 +190,8 @@ def _finite(value: Any) -> Any:
 
 def write_preview(out_dir: Path, secs: Any, wall: Any, tubes: Any, show: np.ndarray,
                   record: dict[str, Any]) -> Path:
-    """Overlays of the fitted wall (green) and tubes (blue) on raw sections, and ``preview.json``."""
+    """Overlays of the fitted wall (green) and tubes (blue) on raw sections, and ``preview.json``
+    (``record`` with the overlays' names added under ``files``)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     files = []
@@ -210,7 +211,8 @@ def write_preview(out_dir: Path, secs: Any, wall: Any, tubes: Any, show: np.ndar
         name = f"preview_{int(secs.numbers[k]):03d}.png"
         _write_png(out_dir / name, ov)
         files.append(name)
-    _write_json(out_dir / "preview.json", {**record, "files": files})
+    record["files"] = files
+    _write_json(out_dir / "preview.json", record)
     return out_dir
 
 

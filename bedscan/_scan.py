@@ -34,7 +34,7 @@ from compare import Bed, BedError, __version__, bulk_voidage, slice_voidage
 
 from ._load import ScanError, Sections, load_sections
 from ._qa import write_preview, write_qa
-from ._scan_geometry import (TubeFit, WallFit, fit_tubes, fit_wall, geometry_record,
+from ._scan_geometry import (STILL_BAND_MAX, TubeFit, WallFit, fit_tubes, fit_wall, geometry_record,
                              read_geometry)
 from ._segment import (colour_weights, fisher_ratio, packing_masks, phase_plane, segment_slice,
                        solid_side)
@@ -44,6 +44,7 @@ __all__ = ["scan", "preview", "scan_confidence"]
 log = logging.getLogger(__name__)
 
 ProgressFn = Callable[[str, int, int], None]
+
 Sectionish = str | os.PathLike | Sequence[str | os.PathLike] | np.ndarray | Sections
 
 
@@ -216,6 +217,14 @@ def _registration(wall: WallFit, tubes: TubeFit, k: int) -> np.ndarray:
                        [s, c, cy - s * c_ref[1] - c * c_ref[0]]])
 
 
+def _project(img: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """A colour image's grey projection, ``sum_c w_c I_c``, channel after channel (float32)."""
+    out = img[:, :, 0] * np.float32(weights[0])
+    for ch in range(1, img.shape[2]):
+        out += img[:, :, ch] * np.float32(weights[ch])
+    return out
+
+
 def _phase_samples(secs: Sections, wall: WallFit, tubes: TubeFit, pixel_mm: float,
                    particle_mm: float) -> tuple[np.ndarray, np.ndarray]:
     """Colour samples of the packing space on up to 8 slices, and which lie next to the wall."""
@@ -282,12 +291,21 @@ def _segment_stack(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: f
     records: list[dict[str, Any]] = []
     qa_images: list[np.ndarray] = []
     n_bubbles = 0
-    for k in range(n):
+    def registered(k: int) -> np.ndarray:
         img = secs.images[k]
-        grey = img if img.ndim == 2 else (img @ weights.astype(np.float32)).astype(np.float32)
-        reg = cv2.warpAffine(grey, _registration(wall, tubes, k), (w, h),
-                             flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REPLICATE)
-        reg, bleed = _unbleed_wall(reg, wall.ref, wall.radius_px, pack)
+        grey = img if img.ndim == 2 else _project(img, weights)
+        return cv2.warpAffine(grey, _registration(wall, tubes, k), (w, h),
+                              flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REPLICATE)
+
+    # the wall's blur: one lens for the stack, so the median of up to 12 sections' own fits
+    probe = np.unique(np.linspace(0, n - 1, min(n, 12)).round().astype(int))
+    sigmas = [sg for sg in (_unbleed_wall(registered(k), wall.ref, wall.radius_px, pack)[1]
+                            for k in probe) if sg is not None]
+    blur = float(np.median(sigmas)) if sigmas else None
+    for k in range(n):
+        reg = registered(k)
+        reg, bleed = _unbleed_wall(reg, wall.ref, wall.radius_px, pack, sigma=blur) \
+            if blur is not None else (reg, None)
         try:
             seg = segment_slice(reg, pack, stats_mask, threshold=threshold, denoise_px=denoise_px,
                                 illumination_degree=illumination_degree, min_area_px=min_area,
@@ -321,8 +339,8 @@ def _segment_stack(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: f
                       margin=float(margin), decided=decided, bubbles=n_bubbles)
 
 
-def _unbleed_wall(reg: np.ndarray, ref: tuple[float, float], r_px: float, pack: np.ndarray
-                  ) -> tuple[np.ndarray, float | None]:
+def _unbleed_wall(reg: np.ndarray, ref: tuple[float, float], r_px: float, pack: np.ndarray,
+                  sigma: float | None = None) -> tuple[np.ndarray, float | None]:
     """Take the wall's blurred light back out of the packing pixels next to it.
 
     A lens blurs the wall into the first pixels of the packing; a wall much
@@ -331,8 +349,10 @@ def _unbleed_wall(reg: np.ndarray, ref: tuple[float, float], r_px: float, pack: 
     fitted with a blurred step (``a + (b - a) Phi((r - R) / sigma)``, R the
     fitted wall radius); inside the wall, where a share ``w = Phi(-d /
     sigma)`` of a pixel's light is the wall's, the pixel becomes ``(I - w b)
-    / (1 - w)`` (``w`` at most 0.45). Returns the slice and ``sigma`` (None
-    when no step fits).
+    / (1 - w)`` (``w`` at most 0.45). ``sigma`` given: only the levels are
+    fitted (the scan passes the median over sections of their own fits: one
+    section's is pulled about by the pellets next to the wall). Returns the
+    slice and ``sigma`` (None when no step fits).
     """
     from scipy.special import ndtr
 
@@ -346,13 +366,18 @@ def _unbleed_wall(reg: np.ndarray, ref: tuple[float, float], r_px: float, pack: 
         return reg, None
     prof = np.median(cv2.remap(reg, sx[ok], sy[ok], cv2.INTER_LINEAR), axis=0).astype(np.float64)
     best = None
-    for sigma in np.arange(0.4, 3.01, 0.1):
-        phi = ndtr((radii - r_px) / sigma)
+    for sg in (np.arange(0.4, 3.01, 0.1) if sigma is None else (float(sigma),)):
+        phi = ndtr((radii - r_px) / sg)
         A = np.column_stack([1 - phi, phi])
-        coef, *_ = np.linalg.lstsq(A, prof, rcond=None)
+        try:
+            coef = np.linalg.solve(A.T @ A, A.T @ prof)
+        except np.linalg.LinAlgError:
+            continue
         err = float(((A @ coef - prof) ** 2).sum())
         if best is None or err < best[0]:
-            best = (err, sigma, coef)
+            best = (err, float(sg), coef)
+    if best is None:
+        return reg, None
     _, sigma, (a, b) = best
     if abs(b - a) < 1e-3:
         return reg, float(sigma)
@@ -374,10 +399,13 @@ def scan_confidence(wall: WallFit, tubes: TubeFit, seg: _Segmented) -> dict[str,
         reasons.append(f"wall edge on only {100 * q['support_median']:.0f}% of the circle")
     if q.get("rms_px_median") is not None and q["rms_px_median"] > 0.8:
         reasons.append(f"wall fit residual {q['rms_px_median']:.2f} px")
+    if q.get("still_band_px") is not None and q["still_band_px"] > STILL_BAND_MAX * wall.radius_px:
+        reasons.append(f"a still band {q['still_band_px']:.1f} px wide inside the wall (wall material "
+                       "taken for packing, or the wall's outer edge taken for its inner one)")
     if q.get("band_roughness") is not None and q["band_roughness"] > 0.1:
         reasons.append(f"material outside the wall not uniform (roughness {q['band_roughness']:.2f})")
     if wall.method.startswith("gradient Hough"):
-        reasons.append("too few sections for the change map: wall found by the gradient fallback")
+        reasons.append(f"wall found by the gradient fallback ({wall.method.split('; ', 1)[-1].rstrip(')')})")
     for i, (sc, cov) in enumerate(zip(tubes.scores, tubes.coverage)):
         if sc < 0.45 or cov < 0.7:
             reasons.append(f"tube {i + 1} weak (score {sc:.2f}, edge coverage {100 * cov:.0f}%)")

@@ -28,7 +28,7 @@ from ._stackgeom import (CONSTANCY_MAX, _colour_gradient, COVERAGE_MIN, MIN_SECT
                          still_discs, wall_steps)
 
 __all__ = ["WallFit", "TubeFit", "fit_wall", "fit_tubes", "geometry_record", "read_geometry",
-           "GEOMETRY_FORMAT", "TUBE_SCORE_MIN", "ROUGHNESS_MAX"]
+           "GEOMETRY_FORMAT", "TUBE_SCORE_MIN", "ROUGHNESS_MAX", "STILL_BAND_MAX"]
 
 GEOMETRY_FORMAT = "bedscan-scan-geometry/1"
 
@@ -37,6 +37,10 @@ TUBE_SCORE_MIN = 0.15
 
 ROUGHNESS_MAX = 0.1
 """Largest band roughness (over the phase contrast) of the material just outside the inner wall."""
+
+STILL_BAND_MAX = 0.03
+"""Widest still band just inside the fitted wall, as a share of its radius (the packing reaches
+the wall; a wall 3 mm thick on an 80 mm column is 0.075 of the radius)."""
 
 _MAD = 1.4826
 
@@ -124,7 +128,7 @@ def _coarse_from_stack(secs: Sections, s: float, smooth: float, label: Callable[
     cands = wall_steps(mean, cy, cx, r, scale=sc, start_px=4 + 8 * s)
     contrast = 2.0 * float(np.median(change[change > np.percentile(change, 60)]))
     probe = np.unique(np.linspace(0, len(secs) - 1, min(len(secs), 5)).round().astype(int))
-    best = None
+    good_steps = []
     for j, c in enumerate(cands):
         up = 4 + 4 * s if j + 1 == len(cands) else min(4 + 4 * s, 0.5 * (cands[j + 1] - c))
         fits = [refine_edge_circle(secs.images[k], cy, cx, c, inner_px=4 + 2 * s, outer_px=up,
@@ -138,11 +142,17 @@ def _coarse_from_stack(secs: Sections, s: float, smooth: float, label: Callable[
                                                 outer_px=2 + 3 * s) for k, f in good])) / max(contrast, 1e-6)
         if sup < 0.5 or rms > 1.0:
             continue
-        if rough <= ROUGHNESS_MAX:
+        good_steps.append((cy, cx, c, up, rough))
+    if not good_steps:
+        return None
+    # the innermost step whose outside band is uniform (one material): a ring of pellets next
+    # to the wall can pass for uniform by a little; the wall band then is much smoother still
+    least = min(g[4] for g in good_steps)
+    for cy, cx, c, up, rough in good_steps:
+        if rough <= ROUGHNESS_MAX and rough <= max(2.5 * least, 0.03):
             return cy, cx, c, up, rough, "change map"
-        if best is None or rough < best[4]:
-            best = (cy, cx, c, up, rough, "change map (rough band)")
-    return best
+    cy, cx, c, up, rough = min(good_steps, key=lambda g: g[4])
+    return cy, cx, c, up, rough, "change map (rough band)"
 
 
 def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
@@ -155,29 +165,46 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
     coarse = _coarse_from_stack(secs, s, smooth, label) if n >= MIN_SECTIONS else None
     fits: list[CircleFit] = []
     rough = float("nan")
+    still_band = None
+    first_error = None
     if coarse is not None:
         cy, cx, r, up, rough, method = coarse
-        for k in range(n):
-            f = refine_edge_circle(secs.images[k], cy, cx, r, inner_px=4 + 2 * s, outer_px=up,
-                                   smooth_px=smooth)
-            if f is None or f.support < 0.45 or f.rms_px > 1.5:
-                detail = ("the circle leaves the image" if f is None else
-                          f"only {100 * f.support:.0f}% of the circle has an edge, rms {f.rms_px:.2f} px")
-                raise ScanError(f"{label(k)}: no column wall found ({detail})")
-            fits.append(f)
-            if progress is not None:
-                progress("wall", k + 1, n)
+        try:
+            fits = _fit_sections(secs, cy, cx, r, 4 + 2 * s, up, smooth, label, progress)
+        except ScanError as exc:  # the gradient search below may still find it
+            first_error, coarse, fits = exc, None, []
+    if coarse is not None:
+        # the coarse circle came from a change map of the unregistered sections, where a thin
+        # wall moving with the sections' shifts looks like packing; registered, the packing
+        # ends where the change stops: a still band inside the circle is wall, not packing
+        band, r_in = _still_band(secs, fits, s)
+        if band > STILL_BAND_MAX * r:
+            c2 = np.median([[f.cy, f.cx] for f in fits], axis=0)
+            refit = _fit_sections(secs, float(c2[0]), float(c2[1]), r_in, 4 + 2 * s,
+                                  min(4 + 4 * s, 0.5 * band + 2), smooth, label, None, strict=False)
+            if refit is not None:
+                fits = refit
+                method += ", moved in to where the registered sections stop changing"
+                band, r_in = _still_band(secs, fits, s)
+        still_band = band
     else:
-        method = "gradient Hough (packing brighter than the wall)"
+        why = ("too few sections for the change map" if n < MIN_SECTIONS else
+               "the change map's circle has no edge on every section" if first_error is not None else
+               "the sections change too little to show the packing")
+        method = f"gradient Hough (packing brighter than the wall; {why})"
         for k in range(n):
             img = secs.images[k]
             g = img if img.ndim == 2 else img.mean(axis=2, dtype=np.float32)
             c = coarse_wall(g)
             if c is None:
+                if first_error is not None:
+                    raise first_error
                 raise ScanError(f"{label(k)}: no column wall found (no circular edge in the image)")
             f = refine_circle(g, *c, half_width_px=max(6.0, 0.05 * c[2]), pick="outermost",
                               smooth_px=smooth)
             if f is None or f.support < 0.6 or f.rms_px > 1.5:
+                if first_error is not None:
+                    raise first_error
                 detail = ("the circle leaves the image" if f is None else
                           f"only {100 * f.support:.0f}% of the circle has an edge, rms {f.rms_px:.2f} px")
                 raise ScanError(f"{label(k)}: no column wall found ({detail})")
@@ -188,6 +215,16 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
     r_med, r_mad = _robust(radii)
     flags: list[list[str]] = [[] for _ in range(n)]
     r_tol = max(4.0 * r_mad, 0.5 + 0.002 * r_med)
+    # the radius again, on each profile's strongest edge within 3 px of the first circles (the
+    # outermost edge above the noise, which found the circle, sits a little off the edge's middle)
+    r2 = []
+    for k in range(n):
+        f2 = refine_edge_circle(secs.images[k], fits[k].cy, fits[k].cx, fits[k].r, inner_px=3.0,
+                                outer_px=3.0, smooth_px=smooth, pick="strongest")
+        if f2 is not None and f2.support >= 0.5:
+            r2.append(f2.r)
+    if len(r2) >= max(1, n // 2):
+        r_med = float(np.median(r2))
     for k in range(n):
         if abs(radii[k] - r_med) > r_tol:
             flags[k].append("wall-radius")
@@ -220,10 +257,68 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
             flags[k].append("wall-centre")
     quality = {"support_median": float(np.median([f.support for f in fits])),
                "rms_px_median": rms_med, "radius_mad_px": r_mad,
-               "band_roughness": None if not math.isfinite(rough) else rough}
+               "band_roughness": None if not math.isfinite(rough) else rough,
+               "still_band_px": still_band}
     return WallFit(fits=fits, free_r=radii, radius_px=r_med, radius_mad_px=r_mad, centres=centres,
                    ref=(quantise(c_med[0]), quantise(c_med[1])), flags=flags, method=method,
                    smooth_px=smooth, quality=quality)
+
+
+def _fit_sections(secs: Sections, cy: float, cx: float, r: float, inner: float, outer: float,
+                  smooth: float, label: Callable[[int], str], progress: ProgressFn | None,
+                  strict: bool = True) -> list[CircleFit] | None:
+    """Every section's wall circle refined from the coarse ``(cy, cx, r)``; a section without
+    one raises :class:`ScanError` (or, not ``strict``, returns None)."""
+    n = len(secs)
+    fits = []
+    for k in range(n):
+        f = refine_edge_circle(secs.images[k], cy, cx, r, inner_px=inner, outer_px=outer,
+                               smooth_px=smooth)
+        if f is None or f.support < 0.45 or f.rms_px > 1.5:
+            if not strict:
+                return None
+            detail = ("the circle leaves the image" if f is None else
+                      f"only {100 * f.support:.0f}% of the circle has an edge, rms {f.rms_px:.2f} px")
+            raise ScanError(f"{label(k)}: no column wall found ({detail})")
+        fits.append(f)
+        if progress is not None:
+            progress("wall", k + 1, n)
+    return fits
+
+
+def _still_band(secs: Sections, fits: list[CircleFit], s: float) -> tuple[float, float]:
+    """Width (px) of a still band just inside the fitted wall, and the radius where it starts.
+
+    The sections are registered on the fitted centres and their change map
+    taken; per radius, the 90th percentile of the change round the circle
+    (next to the wall the packing is mostly resin, but pellets touch it
+    somewhere) is compared with the level midway between the packing's (at
+    0.6-0.8 of the radius) and the wall band's just outside the circle.
+    """
+    centres = np.array([[f.cy, f.cx] for f in fits])
+    c_med = np.median(centres, axis=0)
+    r = float(np.median([f.r for f in fits]))
+    sc = _scale_of(secs.shape)
+    change, _ = change_map(secs.images, shifts=centres - c_med, scale=sc)
+    cy, cx, rs = (c_med[0] + 0.5) / sc - 0.5, (c_med[1] + 0.5) / sc - 0.5, r / sc
+    radii = np.arange(0.6 * rs, rs + 4.0, 0.5)
+    ang = np.linspace(0, 2 * np.pi, 360, endpoint=False)
+    sy = (cy + np.sin(ang)[:, None] * radii[None, :]).astype(np.float32)
+    sx = (cx + np.cos(ang)[:, None] * radii[None, :]).astype(np.float32)
+    h, w = change.shape
+    ok = ((sy >= 0) & (sy <= h - 1) & (sx >= 0) & (sx <= w - 1)).all(axis=1)
+    if ok.sum() < 90:
+        return 0.0, r
+    v = cv2.remap(cv2.GaussianBlur(change, (0, 0), 1.0), sx[ok], sy[ok], cv2.INTER_LINEAR)
+    p90 = np.percentile(v, 90, axis=0)
+    pack = float(np.median(p90[radii <= 0.8 * rs]))
+    outside = float(np.median(p90[radii >= rs + 1.5])) if np.any(radii >= rs + 1.5) else 0.0
+    level = 0.5 * (pack + outside)
+    moving = np.flatnonzero((p90 >= level) & (radii <= rs))
+    if moving.size == 0:
+        return 0.0, r
+    r_in = float(radii[moving[-1]]) * sc
+    return max(0.0, r - r_in), r_in
 
 
 def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: float,
@@ -263,8 +358,9 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
             cands.append(c)
     scores = [c.score for c in cands]
     strong = [c for c in cands if c.ok and c.score >= TUBE_SCORE_MIN]
-    listing = ", ".join(f"{c.score:.2f} (edge {100 * c.coverage:.0f}%, still {c.stillness:.2f}, "
-                        f"same {c.constancy:.2f}, round {c.symmetry:.2f})" for c in cands[:(want + 1)])
+    listing = "none" if not cands else ", ".join(
+        f"{c.score:.2f} (edge {100 * c.coverage:.0f}%, still {c.stillness:.2f}, "
+        f"same {c.constancy:.2f}, round {c.symmetry:.2f})" for c in cands[:(want + 1)])
     if n_tubes is None:
         # a tube is a clear still disc: at least 0.6 of the best one's score
         chosen = [c for c in strong if c.score >= 0.6 * strong[0].score] if strong else []
@@ -405,7 +501,7 @@ def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: fl
         y1, x1 = y0 + 2 * (half + search) + 1, x0 + 2 * (half + search) + 1
         if y0 < 0 or x0 < 0 or y1 > h or x1 > w:
             continue
-        win = np.ascontiguousarray(secs.images[k][y0:y1, x0:x1].astype(np.float32))
+        win = np.ascontiguousarray(secs.images[k][y0:y1, x0:x1], np.float32)
         # the match on lightly smoothed copies: sensor and JPEG noise then move it less
         res = cv2.matchTemplate(cv2.GaussianBlur(win, (0, 0), 1.2), tmpl_s, cv2.TM_SQDIFF, mask=mask)
         yj, xi = _subpixel_min(res)
@@ -427,12 +523,13 @@ def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: fl
 
 
 def _mean_patch(secs: Sections, wall: WallFit, cy: float, cx: float, half: int) -> np.ndarray:
-    """Median over the sections of the patch about ``(cy, cx)`` (registered frame), float32."""
+    """Median over the sections (at most 15, spread over the stack) of the patch about
+    ``(cy, cx)`` (registered frame), float32."""
     patches = []
-    for k in range(len(secs)):
+    for k in np.unique(np.linspace(0, len(secs) - 1, min(len(secs), 15)).round().astype(int)):
         sy, sx = cy - wall.ref[0] + wall.centres[k, 0], cx - wall.ref[1] + wall.centres[k, 1]
         m = np.float32([[1, 0, sx - half], [0, 1, sy - half]])
-        patches.append(cv2.warpAffine(secs.images[k].astype(np.float32), m, (2 * half + 1, 2 * half + 1),
+        patches.append(cv2.warpAffine(np.asarray(secs.images[k], np.float32), m, (2 * half + 1, 2 * half + 1),
                                       flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                                       borderMode=cv2.BORDER_REPLICATE))
     return np.median(np.stack(patches), axis=0).astype(np.float32)

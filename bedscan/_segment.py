@@ -190,8 +190,12 @@ def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return np.linalg.lstsq(a, b, rcond=None)[0]
 
 
-def _light_field(coef: np.ndarray, shape: tuple[int, int], degree: int) -> np.ndarray:
-    """``exp`` of the :func:`_design` polynomial on the whole grid, evaluated separably."""
+def _grid_poly(coef: np.ndarray, shape: tuple[int, int], degree: int) -> np.ndarray:
+    """The :func:`_design` polynomial on the whole grid, evaluated separably (float32).
+
+    Sums of outer products in a fixed order, not a matrix product: no BLAS
+    threads for a small product, and the same bits every run.
+    """
     h, w = shape
     y = 2.0 * np.arange(h) / max(h - 1, 1) - 1.0
     x = 2.0 * np.arange(w) / max(w - 1, 1) - 1.0
@@ -202,26 +206,23 @@ def _light_field(coef: np.ndarray, shape: tuple[int, int], degree: int) -> np.nd
         for p in range(d + 1):
             c[p, d - p] = coef[n]
             n += 1
-    ypow = (y[:, None] ** np.arange(degree + 1)[None, :]).astype(np.float32)
+    ypow = y[:, None] ** np.arange(degree + 1)[None, :]
     xpow = (x[:, None] ** np.arange(degree + 1)[None, :]).astype(np.float32)
-    return np.exp(ypow @ c.astype(np.float32) @ xpow.T)
+    left = (ypow[:, :, None] * c[None, :, :]).sum(axis=1).astype(np.float32)  # (h, degree + 1)
+    out = np.zeros((h, w), np.float32)
+    for q in range(degree + 1):
+        out += left[:, q, None] * xpow[None, :, q]
+    return out
+
+
+def _light_field(coef: np.ndarray, shape: tuple[int, int], degree: int) -> np.ndarray:
+    """``exp`` of the :func:`_design` polynomial on the whole grid."""
+    return np.exp(_grid_poly(coef, shape, degree))
 
 
 def _poly_field(coef: np.ndarray, shape: tuple[int, int], degree: int) -> np.ndarray:
-    """The :func:`_design` polynomial on the whole grid, evaluated separably."""
-    h, w = shape
-    y = 2.0 * np.arange(h) / max(h - 1, 1) - 1.0
-    x = 2.0 * np.arange(w) / max(w - 1, 1) - 1.0
-    c = np.zeros((degree + 1, degree + 1))
-    c[0, 0] = coef[0]
-    n = 1
-    for d in range(1, degree + 1):
-        for p in range(d + 1):
-            c[p, d - p] = coef[n]
-            n += 1
-    ypow = (y[:, None] ** np.arange(degree + 1)[None, :]).astype(np.float32)
-    xpow = (x[:, None] ** np.arange(degree + 1)[None, :]).astype(np.float32)
-    return ypow @ c.astype(np.float32) @ xpow.T
+    """The :func:`_design` polynomial on the whole grid."""
+    return _grid_poly(coef, shape, degree)
 
 
 def _two_level_fields(vals: np.ndarray, jj: np.ndarray, ii: np.ndarray, shape: tuple[int, int],

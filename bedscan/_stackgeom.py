@@ -50,7 +50,8 @@ from scipy.signal import fftconvolve
 
 from ._geometry import CircleFit, fit_circle
 
-__all__ = ["change_map", "packing_circle", "wall_steps", "band_roughness", "refine_edge_circle", "still_discs", "StillDisc",
+__all__ = ["change_map", "packing_circle", "wall_steps", "band_roughness", "refine_edge_circle",
+           "still_discs", "StillDisc",
            "measure_disc", "DiscMaps", "COVERAGE_MIN", "STILLNESS_MAX", "CONSTANCY_MAX", "SYMMETRY_MIN",
            "MIN_SECTIONS"]
 
@@ -61,7 +62,7 @@ _MAD = 1.4826
 
 
 def change_map(images: list[np.ndarray], *, shifts: np.ndarray | None = None, scale: int = 1,
-               max_slices: int = 24, with_sections: bool = False) -> tuple[np.ndarray, ...]:
+               max_slices: int = 16, with_sections: bool = False) -> tuple[np.ndarray, ...]:
     """Per-pixel spread of the values over the sections, and their mean image.
 
     The spread is the root-mean-square colour distance from the per-pixel
@@ -87,7 +88,7 @@ def change_map(images: list[np.ndarray], *, shifts: np.ndarray | None = None, sc
     sh, sw = h // scale, w // scale
     stack = []
     for k in pick:
-        img = images[k].astype(np.float32)
+        img = np.asarray(images[k], np.float32)
         if shifts is not None:
             m = np.float32([[1, 0, -shifts[k, 1]], [0, 1, -shifts[k, 0]]])
             img = cv2.warpAffine(img, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
@@ -251,11 +252,12 @@ def refine_edge_circle(image: np.ndarray, cy: float, cx: float, r: float, *, inn
     outermost or innermost local maximum standing above ``level`` (default:
     ``k_noise`` times the 25th percentile of the derivative norm over the
     window, and at least 0.3 of the 25th percentile of the profiles'
-    strongest edges), or the strongest (every profile's, outliers rejected). ``radius`` holds the radius fixed. ``smooth_px`` is a
-    Gaussian sigma applied to the image first (isotropic, so the circle does
-    not move), for noisy images.
+    strongest edges), or the strongest (every profile's, outliers rejected).
+    ``radius`` holds the radius fixed. ``smooth_px`` is a Gaussian sigma
+    applied to the image first (isotropic, so the circle does not move), for
+    noisy images.
     """
-    img = image.astype(np.float32)
+    img = np.asarray(image, np.float32)
     if smooth_px > 0:
         img = cv2.GaussianBlur(img, (0, 0), smooth_px)
     if img.ndim == 2:
@@ -349,7 +351,7 @@ def band_roughness(image: np.ndarray, cy: float, cx: float, r: float, *, inner_p
     small value); outside a ring of pellets near the wall lie resin and, here
     and there, pellets (a large one).
     """
-    img = image.astype(np.float32)
+    img = np.asarray(image, np.float32)
     if img.ndim == 2:
         img = img[:, :, None]
     h, w = img.shape[:2]

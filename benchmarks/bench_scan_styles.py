@@ -33,8 +33,8 @@ from tests.bedscan.scan_figures import misses, scan_figures  # noqa: E402
 
 def beds(slices: int, slice_mm: float):
     h = slices * slice_mm
-    return [procedural_bed(height_mm=h, slice_mm=slice_mm, pixel_mm=0.4, rng=2),
-            procedural_bed(height_mm=h, slice_mm=slice_mm, pixel_mm=0.4, particle_mm=5.3, n_tubes=1, rng=3)]
+    return [procedural_bed(height_mm=h, slice_mm=slice_mm, pixel_mm=0.2, rng=2),
+            procedural_bed(height_mm=h, slice_mm=slice_mm, pixel_mm=0.2, particle_mm=5.3, n_tubes=1, rng=3)]
 
 
 def one(bed, style, seed, slice_mm):

@@ -14,20 +14,25 @@ from bedscan import STYLES, ScanError, procedural_bed, render, scan
 
 from .scan_figures import misses, scan_figures
 
-SLICES, SLICE_MM = 6, 4.0
+SLICES = 6
+SLICE_MM = {"TA1": 4.0, "OA2": 4.0}
+"""Six sections per stack 4 mm apart: one or two lie in the bulk window (a pellet diameter clear
+of both ends)."""
 
 
 @pytest.fixture(scope="module")
 def beds():
-    h = SLICES * SLICE_MM
-    return {"TA1": procedural_bed(height_mm=h, slice_mm=SLICE_MM, pixel_mm=0.45, rng=2),
-            "OA2": procedural_bed(height_mm=h, slice_mm=SLICE_MM, pixel_mm=0.45, particle_mm=5.3,
-                                  n_tubes=1, rng=3)}
+    # truth voxels of 0.2 mm: finer than the 0.8 mm rings of the radial profile, so the profile's
+    # error is the scan's, not the truth's staircase
+    return {"TA1": procedural_bed(height_mm=SLICES * SLICE_MM["TA1"], slice_mm=SLICE_MM["TA1"],
+                                  pixel_mm=0.2, rng=2),
+            "OA2": procedural_bed(height_mm=SLICES * SLICE_MM["OA2"], slice_mm=SLICE_MM["OA2"],
+                                  pixel_mm=0.2, particle_mm=5.3, n_tubes=1, rng=3)}
 
 
 def _run(bed, tmp_path, style, seed):
     drawn = render(bed, tmp_path, rng=seed, style=style)
-    measured = scan(tmp_path, particle_mm=bed.particle_diameter_mm, slice_mm=SLICE_MM,
+    measured = scan(tmp_path, particle_mm=bed.particle_diameter_mm, slice_mm=bed.spacing_mm[0],
                     n_tubes=len(bed.inserts_mm))
     return drawn, measured
 

@@ -83,6 +83,7 @@ def test_colour_weights_follow_the_resin_lead_axis():
     rng = np.random.default_rng(0)
     resin = np.array([0.62, 0.42, 0.17]) + rng.normal(0, 0.01, (500, 3))
     lead = np.array([0.70, 0.71, 0.73]) + rng.normal(0, 0.01, (500, 3))
-    w = colour_weights(np.vstack([resin, lead]))
+    w, separation = colour_weights(np.vstack([resin, lead]))
+    assert separation > 100  # 0.3 apart on the best axis, noise 0.01
     assert w.sum() == pytest.approx(1.0) and (w >= 0).all()
     assert w[2] > w[1] > w[0]  # blue separates amber resin from grey lead best

@@ -154,3 +154,26 @@ def test_scan_gives_the_same_bytes_in_separate_processes(stack, tmp_path):
     # the fitted geometry lies on the documented grid (2**-16 px)
     for t in a.provenance["tubes"]:
         assert t["cy_px"] * 2 ** 16 == round(t["cy_px"] * 2 ** 16)
+
+
+def test_preview_draws_the_fit_and_geometry_reads_it_back(stack, tmp_path, capsys):
+    import json
+
+    prev = tmp_path / "preview"
+    assert main(["scan", str(stack / "sections"), "--preview", str(prev), "--particle-mm", "8.6",
+                 "--tubes", "3"]) == 0
+    rec = json.loads((prev / "preview.json").read_text())
+    assert len(rec["tubes"]) == 3 and rec["files"] and all((prev / f).is_file() for f in rec["files"])
+    assert "3 tube(s)" in capsys.readouterr().out
+    # a scan's geometry record, moved by hand by one pixel, is used as given
+    qa = tmp_path / "qa"
+    bed = scan(stack / "sections", particle_mm=8.6, n_tubes=3, qa_dir=qa)
+    geo = json.loads((qa / "geometry.json").read_text())
+    for s in geo["slices"]:
+        s["wall"]["cx_px"] += 1.0
+    fixed = tmp_path / "fixed.json"
+    fixed.write_text(json.dumps(geo))
+    again = scan(stack / "sections", particle_mm=8.6, n_tubes=3, geometry=fixed)
+    assert again.provenance["slices"][0]["wall"]["cx_px"] == pytest.approx(
+        bed.provenance["slices"][0]["wall"]["cx_px"] + 1.0)
+    assert again.provenance["tube_count"]["how"].startswith("given")
