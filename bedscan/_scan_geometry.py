@@ -347,9 +347,12 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
     for py, px in places:
         # each place to the tube's centre by its half-turn symmetry on the sections' median, then
         # measured there
-        py, px, sym = _symmetric_centre(secs, wall, py, px, tube_r)
-        if maps is not None:
-            measured.append(measure_disc(maps, py, px, tube_r, symmetry=sym))
+        qy, qx, sym = _symmetric_centre(secs, wall, py, px, tube_r)
+        # a centre that wandered off (nothing round there) or out of the packing is no tube
+        if (maps is None or math.hypot(qy - py, qx - px) > 0.6 * tube_r
+                or math.hypot(qy - c_ref[0], qx - c_ref[1]) > r_med - tube_r):
+            continue
+        measured.append(measure_disc(maps, qy, qx, tube_r, symmetry=sym))
     measured.sort(key=lambda c: (-c.score, -c.coverage))
     # tubes do not overlap: a place closer than two radii to a better one is that one, or nothing
     cands: list[StillDisc] = []
@@ -358,8 +361,8 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
             cands.append(c)
     scores = [c.score for c in cands]
     strong = [c for c in cands if c.ok and c.score >= TUBE_SCORE_MIN]
-    listing = "none" if not cands else ", ".join(
-        f"{c.score:.2f} (edge {100 * c.coverage:.0f}%, still {c.stillness:.2f}, "
+    listing = "no still disc of that size" if not cands else ", ".join(
+        f"score {c.score:.2f} (edge {100 * c.coverage:.0f}%, still {c.stillness:.2f}, "
         f"same {c.constancy:.2f}, round {c.symmetry:.2f})" for c in cands[:(want + 1)])
     if n_tubes is None:
         # a tube is a clear still disc: at least 0.6 of the best one's score
@@ -369,7 +372,7 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
         if len(strong) < n_tubes:
             raise ScanError(
                 f"{where}: expected {n_tubes} tube(s) of {tube_mm:g} mm, found {len(strong)} "
-                f"(best places: score {listing}; a tube has an edge on >= {100 * COVERAGE_MIN:.0f}% "
+                f"(best places: {listing}; a tube has an edge on >= {100 * COVERAGE_MIN:.0f}% "
                 f"of its circle, inside change <= {STILLNESS_MAX:g} and on every section <= "
                 f"{CONSTANCY_MAX:g} of the packing's); check --tubes / --tube-mm")
         extra = [c for c in strong[n_tubes:] if c.score >= 0.8 * strong[n_tubes - 1].score] \

@@ -502,6 +502,8 @@ def measure_disc(maps: DiscMaps, cy: float, cx: float, tube_r: float, symmetry: 
     coverage = float(np.mean(strength >= level))
     h, w = maps.change.shape
     n = int(math.ceil(rt + 1))
+    if not (math.isfinite(fy) and math.isfinite(fx) and 0 <= fy < h and 0 <= fx < w):
+        return StillDisc(cy=cy, cx=cx, score=0.0)
     j0, i0 = int(round(fy)), int(round(fx))
     ys, xs = slice(max(j0 - n, 0), min(j0 + n + 1, h)), slice(max(i0 - n, 0), min(i0 + n + 1, w))
     jj, ii = np.mgrid[ys, xs]
