@@ -197,6 +197,22 @@ def _digitise_pass(kind, sparams, template, r, rad, half, h, cz, cy, cx, out, bo
 
 
 @njit(**JIT_FLAGS)
+def _row_bits(lo, hi, disc, b, S, yb, zb, rb2, inv_h, cx, hi_fit):
+    """Bit mask, voxel count and misfit flag of row ``b`` whose chord through
+    the shape is ``[lo, hi]`` (mm; empty when ``disc < 0``), branch-free."""
+    fl = min(max(math.ceil(lo * inv_h - 0.5 + cx), -1000.0), 1000.0)
+    fh = min(max(math.floor(hi * inv_h - 0.5 + cx), -1000.0), 1000.0)
+    clo = np.int32(fl)
+    chi = np.int32(fh)
+    hit = (b < S) & (yb * yb + zb * zb <= rb2) & (disc >= 0.0) & (lo <= hi) & (clo <= chi)
+    width = chi - clo + np.int32(1) if hit else np.int32(0)
+    bad = hit & ((clo < np.int32(1)) | (chi > hi_fit))
+    ws = np.uint64(min(max(width, np.int32(0)), np.int32(63)))
+    cs = np.uint64(min(max(clo, np.int32(0)), np.int32(63)))
+    return ((U1 << ws) - U1) << cs, width, bad
+
+
+@njit(**JIT_FLAGS)
 def _convex_pass(sphere, r, rad, half, h, cz, cy, cx, out, box, rb, test, grid, old,
                  az, ay, ax):
     """:func:`_scalar_pass` for a sphere or a cylinder in general position,
@@ -220,32 +236,84 @@ def _convex_pass(sphere, r, rad, half, h, cz, cy, cx, out, box, rb, test, grid, 
     amin, amax, bmin, bmax = S, -1, S, -1
     NZ, NY = grid.shape[0], grid.shape[1]
     w, sh, sh2, two = _word_split(ax + XPAD)
-    SP = (S + 15) & ~15          # whole vector blocks: no scalar remainder loop
-    mrow = np.empty(SP, np.uint64)
+    # Rows that cannot meet the shape are not computed (they would come out
+    # empty): per plane, the rows within the shape's extent in y at that
+    # height (for a cylinder, the axis segment that can reach the plane, plus
+    # the radius across), widened by ``tol`` far beyond any rounding of the
+    # row arithmetic. The axis in the bed frame is R e_z = (r02, r12, r22).
+    tol = 1e-6 * h
+    if sphere:
+        ry = rad
+        rz = rad
+        a_y = 0.0
+        a_z = 0.0
+    else:
+        a_y = r12
+        a_z = r22
+        ry = rad * math.sqrt(max(0.0, 1.0 - a_y * a_y))
+        rz = rad * math.sqrt(max(0.0, 1.0 - a_z * a_z))
+    z_ext = half * abs(a_z) + rz + tol if not sphere else rad + tol
+    mrow = np.empty(S + 8, np.uint64)
     for a in range(S):
         zb = (a + 0.5 - cz) * h
-        if zb * zb > rb2:
+        if zb * zb > rb2 or abs(zb) > z_ext:
             for b in range(S):
                 out[a, b] = 0
             continue
+        # the y range of the shape in this plane
+        if sphere:
+            yl = math.sqrt(max(0.0, rad2 - zb * zb))
+            y_lo, y_hi = -yl, yl
+        else:
+            s_lo, s_hi = -half, half
+            if abs(a_z) > 1e-12:
+                t1 = (zb - rz) / a_z
+                t2 = (zb + rz) / a_z
+                s_lo = max(s_lo, min(t1, t2))
+                s_hi = min(s_hi, max(t1, t2))
+            y_lo = min(s_lo * a_y, s_hi * a_y) - ry
+            y_hi = max(s_lo * a_y, s_hi * a_y) + ry
+        yd = math.sqrt(max(0.0, rb2 - zb * zb))
+        y_lo = max(y_lo, -yd) - tol
+        y_hi = min(y_hi, yd) + tol
+        b_lo = max(0, int(math.floor(y_lo * inv_h - 0.5 + cy)))
+        b_hi = min(S - 1, int(math.ceil(y_hi * inv_h - 0.5 + cy)))
+        if b_hi < b_lo:
+            for b in range(S):
+                out[a, b] = 0
+            continue
+        nb = (b_hi - b_lo + 4) & ~3      # whole vector blocks
         w0 = r20 * zb
         w1 = r21 * zb
         w2 = r22 * zb
         count = 0
         bad = False
-        for b in range(SP):
-            yb = (b + 0.5 - cy) * h
-            u0 = r10 * yb + w0
-            u1 = r11 * yb + w1
-            u2 = r12 * yb + w2
-            if sphere:
+        # one loop per kind (a loop that branches on the kind inside does
+        # the work of both)
+        if sphere:
+            for j in range(nb):
+                b = b_lo + j
+                yb = (b + 0.5 - cy) * h
+                u0 = r10 * yb + w0
+                u1 = r11 * yb + w1
+                u2 = r12 * yb + w2
                 qb = 2.0 * (u0 * ex0 + u1 * ex1 + u2 * ex2)
                 qc = u0 * u0 + u1 * u1 + u2 * u2 - rad2
                 disc = qb * qb - 4.0 * qc
                 sq = math.sqrt(max(disc, 0.0))
                 lo = max(-big, (-qb - sq) / 2.0)
                 hi = min(big, (-qb + sq) / 2.0)
-            else:
+                m, width, wrong = _row_bits(lo, hi, disc, b, S, yb, zb, rb2, inv_h, cx, hi_fit)
+                mrow[j] = m
+                count += width
+                bad = bad | wrong
+        else:
+            for j in range(nb):
+                b = b_lo + j
+                yb = (b + 0.5 - cy) * h
+                u0 = r10 * yb + w0
+                u1 = r11 * yb + w1
+                u2 = r12 * yb + w2
                 t1 = (-half - u2) * inv_ex2
                 t2 = (half - u2) * inv_ex2
                 qc = u0 * u0 + u1 * u1 - rad2
@@ -254,29 +322,27 @@ def _convex_pass(sphere, r, rad, half, h, cz, cy, cx, out, box, rb, test, grid, 
                 sq = math.sqrt(max(disc, 0.0))
                 lo = max(min(t1, t2), (-qb - sq) * inv_qa)
                 hi = min(max(t1, t2), (-qb + sq) * inv_qa)
-            fl = min(max(math.ceil(lo * inv_h - 0.5 + cx), -1000.0), 1000.0)
-            fh = min(max(math.floor(hi * inv_h - 0.5 + cx), -1000.0), 1000.0)
-            clo = np.int32(fl)
-            chi = np.int32(fh)
-            hit = (b < S) & (yb * yb + zb * zb <= rb2) & (disc >= 0.0) & (lo <= hi) & (clo <= chi)
-            width = chi - clo + np.int32(1) if hit else np.int32(0)
-            bad = bad | (hit & ((clo < np.int32(1)) | (chi > hi_fit)))
-            ws = np.uint64(min(max(width, np.int32(0)), np.int32(63)))
-            cs = np.uint64(min(max(clo, np.int32(0)), np.int32(63)))
-            mrow[b] = ((U1 << ws) - U1) << cs
-            count += width
-        for b in range(S):
-            out[a, b] = mrow[b]
+                m, width, wrong = _row_bits(lo, hi, disc, b, S, yb, zb, rb2, inv_h, cx, hi_fit)
+                mrow[j] = m
+                count += width
+                bad = bad | wrong
+        b_end = min(S, b_lo + nb)
+        for b in range(b_lo):
+            out[a, b] = 0
+        for b in range(b_lo, b_end):
+            out[a, b] = mrow[b - b_lo]
+        for b in range(b_end, S):
+            out[a, b] = 0
         if bad:
             return -1
         if count == 0:
             continue
         if a < 1 or a > S - 2:
             return -1
-        b0 = 0
+        b0 = b_lo
         while out[a, b0] == 0:
             b0 += 1
-        b1 = S - 1
+        b1 = b_end - 1
         while out[a, b1] == 0:
             b1 -= 1
         if b0 < 1 or b1 > S - 2:
