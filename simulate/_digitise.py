@@ -236,6 +236,8 @@ def _convex_pass(sphere, r, rad, half, h, cz, cy, cx, out, box, rb, test, grid, 
     amin, amax, bmin, bmax = S, -1, S, -1
     NZ, NY = grid.shape[0], grid.shape[1]
     w, sh, sh2, two = _word_split(ax + XPAD)
+    sh2m = sh2 & np.uint64(63)
+    hm = ~np.uint64(0) if two else np.uint64(0)
     # Rows that cannot meet the shape are not computed (they would come out
     # empty): per plane, the rows within the shape's extent in y at that
     # height (for a cylinder, the axis segment that can reach the plane, plus
@@ -348,20 +350,18 @@ def _convex_pass(sphere, r, rad, half, h, cz, cy, cx, out, box, rb, test, grid, 
         if b0 < 1 or b1 > S - 2:
             return -1
         if test:
+            # a row of the old voxel set lies in the grid, so a non-empty row
+            # outside it has new voxels: a collision
             z = az + a
-            if z < 0 or z >= NZ:
+            if z < 0 or z >= NZ or ay + b0 < 0 or ay + b1 >= NY:
                 return -2
+            acc = np.uint64(0)
             for b in range(b0, b1 + 1):
-                lead = out[a, b] & ~old[a, b]
-                if lead != 0:
-                    y = ay + b
-                    if y < 0 or y >= NY:
-                        return -2
-                    v = grid[z, y, w] >> sh
-                    if two:
-                        v |= grid[z, y, w + 1] << sh2
-                    if v & lead:
-                        return -2
+                y = ay + b
+                v = (grid[z, y, w] >> sh) | ((grid[z, y, w + 1] << sh2m) & hm)
+                acc |= v & out[a, b] & ~old[a, b]
+            if acc != 0:
+                return -2
         n += count
         amin = min(amin, a)
         amax = a

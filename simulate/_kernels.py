@@ -350,15 +350,17 @@ def _try_rotate(grid, rows, rbox, anchor, quat, p, axx, axy, axz, angle,
     a1 = max(ob[1], sbox[1])
     b0 = min(ob[2], sbox[2])
     b1 = max(ob[3], sbox[3])
+    # branch-free: an unchanged row xors zero into words of this pellet's own
+    # rows, which no other thread touches (see run_sweeps)
     w, sh, sh2, two = _word_split(ax + XPAD)
+    sh2m = sh2 & np.uint64(63)
+    hm = ~np.uint64(0) if two else np.uint64(0)
     for a in range(a0, a1 + 1):
         z = az + a
         for b in range(b0, b1 + 1):
             diff = old[a, b] ^ scratch[a, b]
-            if diff != 0:
-                grid[z, ay + b, w] ^= diff << sh
-                if two:
-                    grid[z, ay + b, w + 1] ^= diff >> sh2
+            grid[z, ay + b, w] ^= diff << sh
+            grid[z, ay + b, w + 1] ^= (diff >> sh2m) & hm
             old[a, b] = scratch[a, b]
     for k in range(4):
         rbox[p, k] = sbox[k]
