@@ -197,14 +197,15 @@ def _digitise_pass(kind, sparams, template, r, rad, half, h, cz, cy, cx, out, bo
 
 
 @njit(**JIT_FLAGS)
-def _row_bits(lo, hi, disc, b, S, yb, zb, rb2, inv_h, cx, hi_fit):
-    """Bit mask, voxel count and misfit flag of row ``b`` whose chord through
-    the shape is ``[lo, hi]`` (mm; empty when ``disc < 0``), branch-free."""
+def _row_bits(lo, hi, disc, in_disc, inv_h, cx, hi_fit):
+    """Bit mask, voxel count and misfit flag of a row whose chord through the
+    shape is ``[lo, hi]`` (mm; empty when ``disc < 0`` or the row is outside
+    the bounding disc, ``not in_disc``), branch-free."""
     fl = min(max(math.ceil(lo * inv_h - 0.5 + cx), -1000.0), 1000.0)
     fh = min(max(math.floor(hi * inv_h - 0.5 + cx), -1000.0), 1000.0)
     clo = np.int32(fl)
     chi = np.int32(fh)
-    hit = (b < S) & (yb * yb + zb * zb <= rb2) & (disc >= 0.0) & (lo <= hi) & (clo <= chi)
+    hit = in_disc & (disc >= 0.0) & (lo <= hi) & (clo <= chi)
     width = chi - clo + np.int32(1) if hit else np.int32(0)
     bad = hit & ((clo < np.int32(1)) | (chi > hi_fit))
     ws = np.uint64(min(max(width, np.int32(0)), np.int32(63)))
@@ -256,6 +257,16 @@ def _convex_pass(sphere, r, rad, half, h, cz, cy, cx, out, box, rb, test, grid, 
         rz = rad * math.sqrt(max(0.0, 1.0 - a_z * a_z))
     z_ext = half * abs(a_z) + rz + tol if not sphere else rad + tol
     mrow = np.empty(S + 8, np.uint64)
+    # per-row terms shared by every plane (the same products as per row);
+    # rows past the box are outside the bounding disc
+    ytab = np.empty((4, S + 8))
+    yb_r10, yb_r11, yb_r12, yb2 = ytab[0], ytab[1], ytab[2], ytab[3]
+    for b in range(S + 8):
+        yb = (b + 0.5 - cy) * h
+        yb_r10[b] = r10 * yb
+        yb_r11[b] = r11 * yb
+        yb_r12[b] = r12 * yb
+        yb2[b] = yb * yb if b < S else math.inf
     for a in range(S):
         zb = (a + 0.5 - cz) * h
         if zb * zb > rb2 or abs(zb) > z_ext:
@@ -285,37 +296,41 @@ def _convex_pass(sphere, r, rad, half, h, cz, cy, cx, out, box, rb, test, grid, 
                 out[a, b] = 0
             continue
         nb = (b_hi - b_lo + 4) & ~3      # whole vector blocks
+        zz = zb * zb
         w0 = r20 * zb
         w1 = r21 * zb
         w2 = r22 * zb
         count = 0
         bad = False
+        b0 = S          # first and last non-empty rows, found in the loop
+        b1 = -1
         # one loop per kind (a loop that branches on the kind inside does
         # the work of both)
         if sphere:
             for j in range(nb):
                 b = b_lo + j
-                yb = (b + 0.5 - cy) * h
-                u0 = r10 * yb + w0
-                u1 = r11 * yb + w1
-                u2 = r12 * yb + w2
+                u0 = yb_r10[b] + w0
+                u1 = yb_r11[b] + w1
+                u2 = yb_r12[b] + w2
                 qb = 2.0 * (u0 * ex0 + u1 * ex1 + u2 * ex2)
                 qc = u0 * u0 + u1 * u1 + u2 * u2 - rad2
                 disc = qb * qb - 4.0 * qc
                 sq = math.sqrt(max(disc, 0.0))
                 lo = max(-big, (-qb - sq) / 2.0)
                 hi = min(big, (-qb + sq) / 2.0)
-                m, width, wrong = _row_bits(lo, hi, disc, b, S, yb, zb, rb2, inv_h, cx, hi_fit)
+                m, width, wrong = _row_bits(lo, hi, disc, yb2[b] + zz <= rb2, inv_h, cx,
+                                           hi_fit)
                 mrow[j] = m
                 count += width
                 bad = bad | wrong
+                b0 = min(b0, b if width > 0 else S)
+                b1 = max(b1, b if width > 0 else -1)
         else:
             for j in range(nb):
                 b = b_lo + j
-                yb = (b + 0.5 - cy) * h
-                u0 = r10 * yb + w0
-                u1 = r11 * yb + w1
-                u2 = r12 * yb + w2
+                u0 = yb_r10[b] + w0
+                u1 = yb_r11[b] + w1
+                u2 = yb_r12[b] + w2
                 t1 = (-half - u2) * inv_ex2
                 t2 = (half - u2) * inv_ex2
                 qc = u0 * u0 + u1 * u1 - rad2
@@ -324,10 +339,13 @@ def _convex_pass(sphere, r, rad, half, h, cz, cy, cx, out, box, rb, test, grid, 
                 sq = math.sqrt(max(disc, 0.0))
                 lo = max(min(t1, t2), (-qb - sq) * inv_qa)
                 hi = min(max(t1, t2), (-qb + sq) * inv_qa)
-                m, width, wrong = _row_bits(lo, hi, disc, b, S, yb, zb, rb2, inv_h, cx, hi_fit)
+                m, width, wrong = _row_bits(lo, hi, disc, yb2[b] + zz <= rb2, inv_h, cx,
+                                           hi_fit)
                 mrow[j] = m
                 count += width
                 bad = bad | wrong
+                b0 = min(b0, b if width > 0 else S)
+                b1 = max(b1, b if width > 0 else -1)
         b_end = min(S, b_lo + nb)
         for b in range(b_lo):
             out[a, b] = 0
@@ -341,12 +359,6 @@ def _convex_pass(sphere, r, rad, half, h, cz, cy, cx, out, box, rb, test, grid, 
             continue
         if a < 1 or a > S - 2:
             return -1
-        b0 = b_lo
-        while out[a, b0] == 0:
-            b0 += 1
-        b1 = b_end - 1
-        while out[a, b1] == 0:
-            b1 -= 1
         if b0 < 1 or b1 > S - 2:
             return -1
         if test:

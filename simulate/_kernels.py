@@ -208,10 +208,11 @@ def _test_translate(grid, rows, box, az, ay, ax, dz, dy, dx, collect, fv):
     return free
 
 
-@njit(**JIT_FLAGS)
+@njit(inline="always", **JIT_FLAGS)
 def _plane_contacts(grid, rows, box, a, z, ay, w, sh, sh2m, hm, sl, sr, dz, dy, dx, fv):
     """Add the colliding pairs of plane ``a`` of a move to ``fv`` (see
-    :func:`_test_translate`)."""
+    :func:`_test_translate`); inlined, so that no array reference counts
+    change per plane."""
     S = rows.shape[0]
     half = S // 2 + CENTRE_OFFSET
     dn = math.sqrt(dz * dz + dy * dy + dx * dx)
@@ -581,7 +582,7 @@ def run_sweeps(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque
 def _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, start, fill,
                colour_cells, n_colour):
     """Sort the active pellets by cell (stable: ``active`` order within a
-    cell) and list the occupied cells of each colour."""
+    cell) and list the occupied cells of each colour, most pellets first."""
     for c in range(n_cells + 1):
         start[c] = 0
     for j in range(n_active):
@@ -599,9 +600,17 @@ def _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, 
     for k in range(4):
         n_colour[k] = 0
     for c in range(n_cells):
-        if start[c + 1] > start[c]:
+        load = start[c + 1] - start[c]
+        if load > 0:
+            # most pellets first (ties: cell order), so that the threads,
+            # taking cells one at a time, finish a phase together; the cells of
+            # a phase are independent, so their order does not change the bed
             k = ((c // ncy) % 2) * 2 + (c % ncy) % 2
-            colour_cells[k, n_colour[k]] = c
+            i = n_colour[k]
+            while i > 0 and start[colour_cells[k, i - 1] + 1] - start[colour_cells[k, i - 1]] < load:
+                colour_cells[k, i] = colour_cells[k, i - 1]
+                i -= 1
+            colour_cells[k, i] = c
             n_colour[k] += 1
 
 
@@ -621,6 +630,7 @@ def _sweep_phases(grid, rows, rbox, anchor, quat, zmin, count, guide, force, tor
     else:
         rebound = 0.0
     done = 0
+    settled = False
     while done < max_sweeps:
         _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, start, fill,
                    colour_cells, n_colour)
@@ -645,8 +655,8 @@ def _sweep_phases(grid, rows, rbox, anchor, quat, zmin, count, guide, force, tor
                     settled = False
                     break
             if settled:
-                return done, True
-    return done, False
+                break
+    return done, settled
 
 
 @njit(**JIT_FLAGS)

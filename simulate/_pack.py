@@ -233,13 +233,18 @@ class _Run:
     def sweep(self, mode: int, max_sweeps: int) -> tuple[int, bool]:
         st = self.st
         numba.set_num_threads(self.threads)
-        return K.run_sweeps(
-            st["grid"], st["rows"], st["rbox"], st["anchor"], st["quat"], st["zmin"],
-            st["count"], st["guide"], st["force"], st["torque"], st["held"], st["active"],
-            int(st["ctrl"][_C_NACTIVE]), int(st["ctrl"][_C_CHECK]), st["prng"], st["stats"],
-            self.params, self.dirs,
-            self.shape.kind, self.sparams, self.template, max_sweeps, mode,
-            self.cell, self.ncz, self.ncy, self.threads == 1)
+        # the threads take the cells of a phase one at a time, largest first
+        # (simulate._kernels._bin_cells): a phase ends when its last cell does
+        chunk = numba.set_parallel_chunksize(1)
+        try:
+            return K.run_sweeps(
+                st["grid"], st["rows"], st["rbox"], st["anchor"], st["quat"], st["zmin"],
+                st["count"], st["guide"], st["force"], st["torque"], st["held"], st["active"],
+                int(st["ctrl"][_C_NACTIVE]), int(st["ctrl"][_C_CHECK]), st["prng"], st["stats"],
+                self.params, self.dirs, self.shape.kind, self.sparams, self.template,
+                max_sweeps, mode, self.cell, self.ncz, self.ncy, self.threads == 1)
+        finally:
+            numba.set_parallel_chunksize(chunk)
 
     def step(self) -> None:
         """Advance the state machine by one kernel call (or one pour)."""
