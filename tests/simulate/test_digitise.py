@@ -1,4 +1,5 @@
-"""The vector row loop of the digitiser against the plain per-row one it replaced."""
+"""The vector row loop of the digitiser (rows bounded by the shape's extent per
+plane) against the plain per-row one it replaced."""
 
 import numpy as np
 import pytest
@@ -18,7 +19,8 @@ def _quats(n, seed):
     return np.vstack([special, q])
 
 
-@pytest.mark.parametrize("shape", [Cylinder(8.6, 8.6), Cylinder(3.0, 7.0), Sphere(5.3)])
+@pytest.mark.parametrize("shape", [Cylinder(8.6, 8.6), Cylinder(3.0, 7.0), Cylinder(8.0, 2.5),
+                                   Sphere(5.3)])
 @pytest.mark.parametrize("vpd", [11, 16])
 def test_vector_pass_equals_plain_pass(shape, vpd):
     h = shape.diameter_mm / vpd
