@@ -22,9 +22,11 @@ BASE = {"column": {"diameter_mm": 36.0, "fill_height_mm": 10.0},
 CASES = {
     "cylinder digipac": (BASE, "digipac"),
     "cylinder digicgp": (BASE, "digicgp"),
-    "long cylinder digicgp": ({**BASE, "particle": {"shape": "cylinder", "diameter_mm": 4.0, "length_mm": 7.0}}, "digicgp"),
+    "long cylinder digicgp": ({**BASE, "particle": {"shape": "cylinder", "diameter_mm": 4.0,
+                                                    "length_mm": 7.0}}, "digicgp"),
     "sphere digicgp": ({**BASE, "particle": {"shape": "sphere", "diameter_mm": 5.0}}, "digicgp"),
-    "friction tapped digicgp": ({**BASE, "friction": {"mu": 0.4}, "pour": {"batch_size": 25, "protocol": "handful-tapped"}}, "digicgp"),
+    "friction tapped digicgp": ({**BASE, "friction": {"mu": 0.4},
+                                 "pour": {"batch_size": 25, "protocol": "handful-tapped"}}, "digicgp"),
     "tapped digipac": ({**BASE, "pour": {"batch_size": 25, "protocol": "handful-tapped"}}, "digipac"),
 }
 
