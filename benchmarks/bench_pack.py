@@ -13,6 +13,8 @@ Usage::
     python benchmarks/bench_pack.py --cli --against OTHER/python   # `bedscan simulate`, default options
     python benchmarks/bench_pack.py --threads-scaling        # TA2 DigiCGP, 1 and 2 threads
     python benchmarks/bench_pack.py --scaling --plot scaling.png   # industrial bed, growth of time
+    python benchmarks/bench_pack.py --industrial --log LOG.jsonl   # the whole industrial bed once
+    python benchmarks/bench_pack.py --cli --against OLD/python --spec-dir OLD/data/beds
 
 ``--against`` names the Python of another installation (for example a
 virtual environment of an older commit): each case then runs on both,
@@ -58,6 +60,76 @@ print(json.dumps({"wall_s": wall, "cpu_s": cpu, "pellets": len(bed.particles),
 """
 
 
+LOGGED = r"""
+import json, resource, sys, time
+from simulate import load_spec, pack
+import compare
+args = json.loads(sys.argv[1])
+spec = load_spec(args["spec"])
+t0, c0 = time.perf_counter(), time.process_time()
+last = [None]
+with open(args["log"], "w") as log:
+    def progress(p):
+        row = {"wall": time.perf_counter() - t0, "cpu": time.process_time() - c0,
+               "poured": p.poured, "batch": p.batch, "stage": p.stage, "attempts": p.attempts,
+               "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+        if last[0] is None or row["batch"] != last[0]["batch"] or row["wall"] - last[0]["wall"] > 20:
+            log.write(json.dumps(row) + "\n")
+            log.flush()
+            last[0] = row
+    bed = pack(spec, algorithm=args["algorithm"], rng=1, progress=progress)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    log.write(json.dumps({"wall": wall, "cpu": cpu, "poured": len(bed.particles),
+                          "batch": -1, "stage": "done", "attempts": None,
+                          "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}) + "\n")
+print(json.dumps({"wall_s": wall, "cpu_s": cpu, "pellets": len(bed.particles),
+                  "voidage": compare.bulk_voidage(bed).voidage,
+                  "attempts": bed.provenance["settling"]["counters"]["attempts"],
+                  "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def industrial(args: argparse.Namespace) -> None:
+    """The industrial bed once, default threads, with a progress log: totals, peak
+    memory, and the growth of time with pellets, both as the cumulative time to
+    have poured N pellets and as the time per handful against the pellets
+    already in the bed (a step that revisited every pellet would make the
+    latter grow)."""
+    algo = args.algorithms[-1]
+    log_path = Path(args.log or "industrial_progress.jsonl").resolve()
+    arg = json.dumps({"spec": str(ROOT / "data/beds/industrial.toml"), "algorithm": algo,
+                      "log": str(log_path)})
+    with tempfile.TemporaryDirectory() as tmp:
+        out = subprocess.run([sys.executable, "-c", LOGGED, arg], cwd=tmp, check=True,
+                             capture_output=True, text=True)
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    print(HEADER)
+    print(row(f"industrial {algo}", r), flush=True)
+    rows = [json.loads(line) for line in log_path.read_text().splitlines() if line.strip()]
+    ends: dict[int, dict] = {}
+    for x in rows:
+        if x["batch"] > 0:
+            ends[x["batch"]] = x
+    # the log row of batch b + 1's first call holds b's end closely enough: use the
+    # last row logged within each batch
+    pts = [(ends[b]["poured"], ends[b]["cpu"]) for b in sorted(ends)]
+    pts.append((r["pellets"], r["cpu_s"]))
+    n = [p[0] for p in pts]
+    c = [p[1] for p in pts]
+    per = [(n[i], c[i + 1] - c[i]) for i in range(len(n) - 1) if c[i + 1] > c[i]]
+    for lo in (0, 2000):
+        k = [i for i in range(len(n)) if n[i] >= lo and c[i] > 0]
+        if len(k) > 2:
+            print(f"cumulative CPU ~ pellets^{slope([n[i] for i in k], [c[i] for i in k]):.2f} "
+                  f"(pellets >= {lo})")
+    late = [p for p in per if p[0] >= 2000]
+    if len(late) > 2:
+        print(f"CPU per handful ~ (pellets already poured)^"
+              f"{slope([p[0] for p in late], [p[1] for p in late]):.2f} beyond 2,000 pellets; "
+              f"median {statistics.median(p[1] for p in late):.1f} s per handful")
+    print(f"progress log: {log_path}")
+
+
 def run_one(spec: str, algorithm: str, seed: int, overrides: dict | None = None,
             python: str = sys.executable, threads: int | None = None) -> dict:
     """Pack once in a fresh process of ``python``; returns its measurements."""
@@ -69,6 +141,13 @@ def run_one(spec: str, algorithm: str, seed: int, overrides: dict | None = None,
         out = subprocess.run([python, "-c", CHILD, arg], cwd=tmp, check=True,
                              capture_output=True, text=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def spec_file(args: argparse.Namespace, bed: str) -> str:
+    """The spec of a paper bed: ``data/beds`` of this checkout, or ``--spec-dir``
+    (for example an older checkout's specs, which an older engine can read)."""
+    folder = Path(args.spec_dir) if args.spec_dir else ROOT / "data" / "beds"
+    return str(folder / f"{bed}.toml")
 
 
 def run_cli(spec: str, algorithm: str, python: str) -> dict:
@@ -132,7 +211,7 @@ def paper_beds(args: argparse.Namespace) -> None:
             runs: dict[str, list] = {n: [] for n, _ in engines}
             for seed in range(1, args.repeats + 1):
                 for name, py in engines:          # interleaved, run by run
-                    runs[name].append(run_one(f"data/beds/{bed}.toml", algo, seed, None, py,
+                    runs[name].append(run_one(spec_file(args, bed), algo, seed, None, py,
                                               args.threads))
             for name, _ in engines:
                 r = medians[(name, algo, bed)] = med(runs[name])
@@ -154,13 +233,14 @@ def paper_beds(args: argparse.Namespace) -> None:
 def cli(args: argparse.Namespace) -> None:
     engines = [("this", sys.executable)] + ([("against", args.against)] if args.against else [])
     print(f"`bedscan simulate SPEC --algorithm A` with default options, median of "
-          f"{args.repeats} runs, interleaved")
+          f"{args.repeats} runs, interleaved; specs from "
+          f"{args.spec_dir or ROOT / 'data' / 'beds'}")
     for algo in args.algorithms:
         for bed in args.beds:
             runs: dict[str, list] = {n: [] for n, _ in engines}
             for _ in range(args.repeats):
                 for name, py in engines:
-                    runs[name].append(run_cli(f"data/beds/{bed}.toml", algo, py))
+                    runs[name].append(run_cli(spec_file(args, bed), algo, py))
             m = {n: med(runs[n]) for n in runs}
             text = "; ".join(f"[{n}] wall {m[n]['wall_s']:.1f} s (runs "
                              + ", ".join(f"{r['wall_s']:.1f}" for r in runs[n])
@@ -176,7 +256,7 @@ def threads_scaling(args: argparse.Namespace) -> None:
     runs: dict[int, list] = {t: [] for t in counts}
     for seed in range(1, args.repeats + 1):
         for t in counts:
-            runs[t].append(run_one("data/beds/TA2.toml", "digicgp", seed, None, sys.executable, t))
+            runs[t].append(run_one(spec_file(args, "TA2"), "digicgp", seed, None, sys.executable, t))
     print(HEADER)
     for t in counts:
         print(row(f"TA2 digicgp, {t} thread(s)", med(runs[t])), "  wall runs:",
@@ -191,7 +271,7 @@ def scaling(args: argparse.Namespace) -> None:
           f"{algo}, fill height varied)")
     print(HEADER)
     counts, times, walls, mems = [], [], [], []
-    for fill in args.fills:
+    for fill in args.fills or []:
         r = run_one("data/beds/industrial.toml", algo, 1, {"column.fill_height_mm": fill},
                     threads=args.threads)
         counts.append(r["pellets"])
@@ -199,8 +279,9 @@ def scaling(args: argparse.Namespace) -> None:
         walls.append(r["wall_s"])
         mems.append(r["peak_mb"])
         print(row(f"fill {fill:g} mm", r), flush=True)
-    b = slope(counts, times)
-    print(f"scaling exponent: cpu time ~ pellets^{b:.2f}")
+    b = slope(counts, times) if len(counts) > 1 else float("nan")
+    if counts:
+        print(f"scaling exponent: cpu time ~ pellets^{b:.2f}")
     print(f"\ntime against resolution (TA1, {algo})")
     print(HEADER)
     res, rtimes, rmems = [], [], []
@@ -251,11 +332,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--threads-scaling", action="store_true", help="TA2 DigiCGP on 1 and 2 threads")
     ap.add_argument("--scaling", action="store_true",
                     help="growth of time and memory with pellets (industrial) and voxels per dp")
-    ap.add_argument("--fills", type=float, nargs="+", default=[3.0, 6.0, 12.0, 25.0, 50.0, 115.0],
+    ap.add_argument("--fills", type=float, nargs="*", default=[3.0, 6.0, 12.0, 25.0, 50.0, 115.0],
                     help="fill heights of the industrial bed (mm) for --scaling")
     ap.add_argument("--vpds", type=float, nargs="+", default=[8.0, 12.0, 16.0, 24.0, 32.0],
                     help="voxels per dp of TA1 for --scaling")
     ap.add_argument("--plot", default=None, help="PNG of the --scaling figures")
+    ap.add_argument("--industrial", action="store_true",
+                    help="the industrial bed once with a progress log (--log): time, memory, growth")
+    ap.add_argument("--log", default=None, help="progress log of --industrial (JSON lines)")
+    ap.add_argument("--spec-dir", default=None,
+                    help="folder of the paper beds' specs (default data/beds; an older engine "
+                         "needs its own checkout's specs)")
     args = ap.parse_args(argv)
 
     print(load())
@@ -271,6 +358,9 @@ def main(argv: list[str] | None = None) -> int:
         chosen = True
     if args.scaling:
         scaling(args)
+        chosen = True
+    if args.industrial:
+        industrial(args)
         chosen = True
     if args.quick or not chosen:
         paper_beds(args)
