@@ -74,8 +74,12 @@ def repeat_seeds(seed: int, n: int) -> list[int]:
         raise EnsembleError(f"seed = {seed!r}: expected a non-negative integer")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise EnsembleError(f"repeats = {n!r}: expected a positive integer")
-    return [int(np.random.SeedSequence(int(seed), spawn_key=(i,)).generate_state(1, np.uint64)[0])
-            for i in range(int(n))]
+    return [_repeat_seed(int(seed), i) for i in range(int(n))]
+
+
+def _repeat_seed(seed: int, repeat: int) -> int:
+    """Seed of repeat ``repeat`` of base ``seed`` (the rule of :func:`repeat_seeds`)."""
+    return int(np.random.SeedSequence(seed, spawn_key=(repeat,)).generate_state(1, np.uint64)[0])
 
 
 SEED_RULE = "SeedSequence(base_seed, spawn_key=(repeat,))"
@@ -110,7 +114,8 @@ def pack_repeat(spec: BedSpec, algorithm: str | None = None, base_seed: int | No
     base = spec.run.seed if base_seed is None else base_seed
     if isinstance(repeat, bool) or not isinstance(repeat, (int, np.integer)) or repeat < 0:
         raise EnsembleError(f"repeat = {repeat!r}: expected a non-negative integer")
-    seed = repeat_seeds(base, int(repeat) + 1)[int(repeat)]
+    repeat_seeds(base, 1)                    # checks the base seed
+    seed = _repeat_seed(int(base), int(repeat))
     bed = pack(spec, algorithm, rng=seed, **pack_options)
     prov = dict(bed.provenance)
     prov["ensemble"] = {"repeat": int(repeat), "base_seed": int(base), "seed_rule": SEED_RULE}

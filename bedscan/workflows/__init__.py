@@ -8,6 +8,8 @@
   them in 3-D and write the report;
 * :func:`run_demo`: scan the sample sections, pack the matching bed, compare,
   write the report;
+* :func:`simulate_beds`: pack a spec once or in repeats and write the beds
+  (``bedscan simulate``);
 * :mod:`bedscan.workflows.calibrate`: pack beds over a design of parameter
   values and fit global parameters to measured beds (leave-one-out too).
 
@@ -22,9 +24,10 @@ from .demo import (DEFAULT_OUT, DEMO_REPEATS, DEMO_VOXELS_PER_DP, DemoError, Dem
                    find_samples, run_demo)
 from .regress import (FORMAT, METRICS, BedCheck, Drift, RegressError, RegressResult, bed_regress_metrics,
                       default_folder, regress)
+from .simulate import SimulatedBed, repeat_outputs, simulate_beds
 from .validate import SENSITIVITY_BEDS, run_validation, sensitivity_cases
 
-__all__ = ["run_validation", "sensitivity_cases", "SENSITIVITY_BEDS",
+__all__ = ["simulate_beds", "SimulatedBed", "repeat_outputs", "run_validation", "sensitivity_cases", "SENSITIVITY_BEDS",
            "compare_report", "regress", "RegressResult", "RegressError", "BedCheck", "Drift",
            "bed_regress_metrics", "default_folder", "METRICS", "FORMAT",
            "run_demo", "DemoResult", "DemoError", "find_samples", "SampleSet",
