@@ -301,8 +301,7 @@ def _refine_regions(labels: np.ndarray, n: int, voxel_mm3: float, pellet_mm3: fl
         stats["split"] += 1
     # 3. drop specks and renumber 1..N in order of first voxel (deterministic)
     n_all = next_id - 1
-    counts = np.bincount(labels.ravel(), minlength=n_all + 1).astype(np.int64)
-    slices = ndi.find_objects(labels, max_label=n_all)
+    counts, slices = _region_stats(labels, n_all)
     keep = np.zeros(n_all + 1, bool)
     for lab in range(1, n_all + 1):
         if counts[lab] == 0:

@@ -24,6 +24,8 @@ import numpy as np
 
 from compare import INSERT, OUTSIDE, Bed, atomic_path, write_json
 
+from ._qa import _write_png
+
 __all__ = ["write_segment_qa", "MONTAGE_SLICES", "LOW_IOU"]
 
 MONTAGE_SLICES = 10
@@ -90,9 +92,7 @@ def write_segment_qa(qa_dir: str | Path, bed: Bed) -> Path:
     for i, tile in enumerate(tiles):
         r, c = divmod(i, per_row)
         montage[r * _TILE_PX:(r + 1) * _TILE_PX, c * _TILE_PX:(c + 1) * _TILE_PX] = tile
-    with atomic_path(qa_dir / "labels_montage.png", suffix=".png") as tmp:
-        if not cv2.imwrite(str(tmp), montage):
-            raise OSError(f"{qa_dir / 'labels_montage.png'}: could not write the image")
+    _write_png(qa_dir / "labels_montage.png", montage)
     seg = dict(bed.provenance.get("segmentation", {}))
     nominal = seg.get("diameter_mm"), seg.get("length_mm")
     vol = t["volume_mm3"].to_numpy(np.float64)
