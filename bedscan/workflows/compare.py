@@ -24,7 +24,7 @@ log = logging.getLogger(__name__)
 def compare_report(measured: Bed, predicted: Sequence[Bed], out_dir: str | os.PathLike, *,
                    labels: Sequence[str] | None = None, measured_label: str = "measured",
                    n_rings: int = 50, radial_slices: Literal["bulk", "all"] = "bulk",
-                   reference: str | None = "auto", picture: bool = True,
+                   reference: str | None = "auto", notes: Sequence[str] = (), picture: bool = True,
                    picture_size: tuple[int, int] = (800, 600)) -> tuple[Comparison, ReportFiles]:
     """Compare predicted beds with a measured bed and write the report folder.
 
@@ -36,7 +36,7 @@ def compare_report(measured: Bed, predicted: Sequence[Bed], out_dir: str | os.Pa
         Report folder (created if missing).
     labels, measured_label, n_rings, radial_slices
         As :func:`compare.compare_beds`.
-    reference : str or None, optional
+    reference, notes : optional
         As :func:`compare.write_report`.
     picture : bool, optional
         Draw the measured bed and the first predicted bed in 3-D (the image
@@ -51,7 +51,7 @@ def compare_report(measured: Bed, predicted: Sequence[Bed], out_dir: str | os.Pa
     comparison = compare_beds(measured, predicted, n_rings=n_rings, radial_slices=radial_slices,
                               labels=list(labels) if labels is not None else None,
                               measured_label=measured_label)
-    png, notes = None, []
+    png, notes = None, list(notes)
     if picture:
         first = comparison.groups[0].beds[0] if comparison.groups else None
         beds = [(f"measured: {os.path.basename(measured_label)}", measured)]

@@ -27,9 +27,10 @@ from typing import Any, Callable
 
 import simulate
 import bedscan  # bedscan.scan is loaded when first used
-from compare import (Bed, BedscanError, bulk_voidage, compare_beds, data_dir, load_reference,
-                     is_bed_file, match_reference, percent_error, read_bed, read_bed_header, write_bed,
-                     write_report)
+from compare import (Bed, BedscanError, bulk_voidage, data_dir, is_bed_file, load_reference,
+                     match_reference, percent_error, read_bed, read_bed_header, write_bed)
+
+from .compare import compare_report
 
 __all__ = ["run_demo", "DemoResult", "DemoError", "find_samples", "SampleSet",
            "DEMO_VOXELS_PER_DP", "DEMO_REPEATS", "DEFAULT_OUT"]
@@ -262,15 +263,15 @@ def run_demo(out_dir: str | Path = DEFAULT_OUT, *, samples: str | Path | None = 
         f"not a photographed experiment).",
         f"Bed spec: {origin}.",
     )
-    comparison = compare_beds(measured, predicted, n_rings=n_rings,
-                              labels=[p.name for p in paths], measured_label=measured_path.name)
     if found.truth is not None:
         truth_bulk = bulk_voidage(read_bed(found.truth)).voidage
-        scanned = comparison.measured.bulk.voidage
+        scanned = bulk_voidage(measured).voidage
         notes = notes + (
             f"Scan accuracy: the truth bed {found.truth.name} has bulk voidage {truth_bulk:.4f}, the scan "
             f"{scanned:.4f} ({percent_error(scanned, truth_bulk):+.2f} %).",)
-    files = write_report(comparison, out, notes=notes)
+    _, files = compare_report(measured, predicted, out, labels=[p.name for p in paths],
+                              measured_label=measured_path.name, n_rings=n_rings, notes=notes,
+                              picture=False)
     timings["compare"] = time.monotonic() - t
     timings["total"] = time.monotonic() - t0
     return DemoResult(out_dir=out, report=files.html, measured=measured_path, predicted=tuple(paths),
