@@ -297,6 +297,52 @@ def _html(result: ValidationResult) -> str:
     return "\n".join(parts)
 
 
+def _sensitivity_rows(result: ValidationResult) -> list[tuple[str, str, Any, dict[str, Any] | None]]:
+    """The sensitivity table's rows in order: per bed and parameter, the
+    shipped spec's value (row ``None``: the bed's own DigiCGP repeats) and
+    then each variant, by value."""
+    specs = {b.name: b.spec for b in result.beds}
+    out: list[tuple[str, str, Any, dict[str, Any] | None]] = []
+    seen: set[tuple[str, str]] = set()
+    for r in result.sensitivity:
+        key = (r["bed"], r["parameter"])
+        if key in seen:
+            continue
+        seen.add(key)
+        spec = specs.get(r["bed"], {})
+        group = [(x["value"], x) for x in result.sensitivity if (x["bed"], x["parameter"]) == key]
+        if r["bed"] in {b.name for b in result.beds}:
+            shipped = _shipped_value(r["parameter"], spec)
+            if shipped is not None and all(v != shipped for v, _ in group):
+                group.append((shipped, None))
+        for v, x in sorted(group, key=lambda item: float(item[0])):
+            out.append((r["bed"], r["parameter"], v, x))
+    return out
+
+
+def _shipped_value(pname: str, spec: dict[str, Any]) -> Any:
+    if pname == "tubes.radial_mm":
+        radii = {float(t["radial_mm"]) for t in spec.get("tubes") or []}
+        return radii.pop() if len(radii) == 1 else None
+    section, _, key = pname.partition(".")
+    return (spec.get(section) or {}).get(key)
+
+
+def _sensitivity_label(pname: str, value: Any, spec: dict[str, Any]) -> tuple[str, str]:
+    """(parameter, value) as the table shows them: pellet length as L/D."""
+    if pname == "particle.length_mm" and (spec.get("particle") or {}).get("diameter_mm"):
+        d = float(spec["particle"]["diameter_mm"])
+        return "pellet L/D", f"{float(value) / d:.3g} ({float(value):g} mm)"
+    if pname == "tubes.radial_mm":
+        return "tube circle radius", f"{float(value):g} mm"
+    return pname, str(value)
+
+
+def _measured_of(result: ValidationResult, bed_name: str) -> float:
+    """Measured bulk voidage of a validated bed (Table 1)."""
+    return next(float(b.reference["measured"]) for b in result.beds if b.name == bed_name)
+
+
 def _differences_html(result: ValidationResult) -> list[str]:
     """The bed-to-bed differences and the leave-one-out table."""
     import html as h
@@ -321,13 +367,17 @@ def _differences_html(result: ValidationResult) -> list[str]:
                          f"cannot do better).</p>")
     if result.sensitivity:
         base = {b.name: b.group("digicgp") for b in result.beds if "digicgp" in b.comparison.sources}
+        specs = {b.name: b.spec for b in result.beds}
         rows = []
-        for r in result.sensitivity:
-            g = base.get(r["bed"])
-            diff = "&ndash;" if g is None else f"{r['mean'] - g.bulk_mean:+.4f}"
-            rows.append([r["bed"], h.escape(r["parameter"]), h.escape(str(r["value"])),
-                         pm(r["mean"], r["sd"], r["n"], 4), diff,
-                         f"{percent_error(r['mean'], r['measured']):+.2f}"])
+        for bed_name, pname, value, r in _sensitivity_rows(result):
+            g = base.get(bed_name)
+            shipped = r is None
+            mean, sd, n = (g.bulk_mean, g.bulk_sd, g.n) if shipped else (r["mean"], r["sd"], r["n"])
+            diff = "0 (shipped spec)" if shipped else (
+                "&ndash;" if g is None else f"{mean - g.bulk_mean:+.4f}")
+            label = _sensitivity_label(pname, value, specs.get(bed_name, {}))
+            rows.append([bed_name, h.escape(label[0]), h.escape(label[1]), pm(mean, sd, n, 4), diff,
+                         f"{percent_error(mean, _measured_of(result, bed_name)):+.2f}"])
         parts += ["<h2>Sensitivity to what the paper leaves open</h2>",
                   table(["Bed", "parameter", "value", "ours DigiCGP", "change from the shipped spec",
                          "% error"], rows, table_id="sensitivity",

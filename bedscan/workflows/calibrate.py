@@ -57,7 +57,8 @@ from simulate import (BedSpec, executor, load_spec, pack, repeat_seeds, spec_pat
                       spec_with)
 
 __all__ = ["CalibrationError", "Parameter", "Target", "parse_parameter", "table1_target",
-           "scanned_target", "make_targets", "check_parameters", "design_points", "evaluate", "fit", "calibrate",
+           "scanned_target", "make_targets", "check_parameters", "design_points", "integer_parameters",
+           "integer_design", "evaluate", "fit", "calibrate",
            "CalibrationResult", "Fit", "write_calibration", "read_leave_one_out"]
 
 
@@ -196,7 +197,7 @@ def _spec_at(spec: BedSpec, values: dict[str, float]) -> BedSpec:
     for name, v in values.items():
         value: Any = v
         if isinstance(_get(spec, name), int) and not isinstance(_get(spec, name), bool):
-            value = int(round(v))          # integer parameters (counts) take the nearest integer
+            value = int(math.floor(v + 0.5))   # integer parameters (counts) take the nearest integer
         spec = spec_with(spec, name, value)
     return spec
 
@@ -399,12 +400,15 @@ def _unscale(params: Sequence[Parameter], x: np.ndarray) -> dict[str, float]:
 
 def fit(evaluations: pd.DataFrame, targets: Sequence[Target], params: Sequence[Parameter], *,
         levels: int, fit_on: Sequence[str] | None = None, radial_weight: float = 0.0,
-        bootstrap: int = 200, seed: int = 1) -> Fit:
+        bootstrap: int = 200, seed: int = 1, integer: Sequence[str] = ()) -> Fit:
     """Fit ``params`` on the targets named in ``fit_on`` (default all).
 
     See the module docstring for the method. ``predicted`` covers every
     target (the left-out one included), from its response surface at the
-    fitted values.
+    fitted values. Parameters named in ``integer`` are fitted to whole
+    values (the nearest whole values either side of the continuous optimum
+    are tried, the others re-optimised); their uncertainty is that of the
+    continuous optimum.
     """
     used = [t for t in targets if fit_on is None or t.name in fit_on]
     if not used:
@@ -426,14 +430,81 @@ def fit(evaluations: pd.DataFrame, targets: Sequence[Target], params: Sequence[P
         r = _optimise(surfs, used, params, [best.x], radial_weight, coefs)
         draws.append(r.x)
     draws = np.array(draws) if draws else np.zeros((0, len(params)))
+    cost = float(best.cost)
+    if integer:
+        best.x, cost = _snap_integers(best.x, surfs, used, params, radial_weight, integer)
     values = _unscale(params, best.x)
+    for name in integer:
+        values[name] = float(round(values[name]))
     sd = {p.name: float(np.std(draws[:, i], ddof=1) * 0.5 * (p.hi - p.lo))
           if len(draws) > 1 else float("nan") for i, p in enumerate(params)}
     at_bound = {p.name: bool(abs(abs(best.x[i]) - 1.0) < 1e-3) for i, p in enumerate(params)}
     predicted = {t.name: float(surfs[t.name]["bulk"].predict(best.x)[0]) for t in targets}
     predicted_sd = {t.name: surfs[t.name]["bulk"].predict_sd(best.x) for t in targets}
     return Fit(fitted_on=tuple(t.name for t in used), values=values, sd=sd, at_bound=at_bound,
-               predicted=predicted, predicted_sd=predicted_sd, cost=float(best.cost))
+               predicted=predicted, predicted_sd=predicted_sd, cost=cost)
+
+
+def integer_parameters(targets: Sequence[Target], params: Sequence[Parameter]) -> tuple[str, ...]:
+    """The names among ``params`` that are integer spec fields (counts such as
+    ``tap.taps``): the design and the fit take whole values for them."""
+    return tuple(p.name for p in params if targets and isinstance(_get(targets[0].spec, p.name), int)
+                 and not isinstance(_get(targets[0].spec, p.name), bool))
+
+
+def integer_design(points: Sequence[dict[str, float]], integer: Sequence[str],
+                   params: Sequence[Parameter], levels: int) -> list[dict[str, float]]:
+    """``points`` with every integer parameter at its nearest whole value (the
+    value the spec packs with), so the response surface sees what was packed;
+    CalibrationError when rounding merges two levels."""
+    out = [{k: (float(math.floor(v + 0.5)) if k in integer else v) for k, v in pt.items()}
+           for pt in points]
+    for p in params:
+        if p.name in integer and len({pt[p.name] for pt in out}) < levels:
+            raise CalibrationError(f"--param {p.name}={p.lo:g}:{p.hi:g}: an integer parameter; "
+                                   f"{levels} levels round to repeated whole values (widen the "
+                                   f"range or use fewer --levels)")
+    return out
+
+
+def _snap_integers(best_x: np.ndarray, surfs, used, params, radial_weight,
+                   integer: Sequence[str]) -> tuple[np.ndarray, float]:
+    """The best fit with every integer parameter at a whole value: each
+    combination of the whole values either side of the continuous optimum,
+    the other parameters re-optimised, the lowest cost kept."""
+    from scipy.optimize import least_squares
+
+    idx = [i for i, p in enumerate(params) if p.name in integer]
+    free = [i for i in range(len(params)) if i not in idx]
+    cont = _unscale(params, best_x)
+    choices = []
+    for i in idx:
+        p = params[i]
+        v = cont[p.name]
+        lo, hi = math.ceil(p.lo - 1e-9), math.floor(p.hi + 1e-9)
+        choices.append(sorted({min(max(math.floor(v), lo), hi), min(max(math.ceil(v), lo), hi)}))
+    best: tuple[np.ndarray, float] | None = None
+    for combo in itertools.product(*choices):
+        x = best_x.copy()
+        for i, v in zip(idx, combo):
+            p = params[i]
+            x[i] = 2.0 * (v - p.lo) / (p.hi - p.lo) - 1.0
+
+        def res(xf, x=x):
+            xx = x.copy()
+            xx[free] = xf
+            return _residuals(xx, surfs, used, radial_weight)
+
+        if free:
+            r = least_squares(res, np.clip(best_x[free], -1.0, 1.0),
+                              bounds=(-np.ones(len(free)), np.ones(len(free))), method="trf",
+                              x_scale=1.0, diff_step=1e-4)
+            x[free] = r.x
+        cost = 0.5 * float(np.sum(_residuals(x, surfs, used, radial_weight) ** 2))
+        if best is None or cost < best[1] - 1e-15:
+            best = (x, cost)
+    assert best is not None
+    return best
 
 
 def _pd(cov: np.ndarray) -> bool:
@@ -485,18 +556,20 @@ def calibrate(targets: Sequence[Target], params: Sequence[Parameter], *, levels:
     if leave_one_out and len(targets) < 2:
         raise CalibrationError("--leave-one-out needs at least two beds")
     check_parameters(targets, params)
-    points = design_points(params, levels)
+    integer = integer_parameters(targets, params)
+    points = integer_design(design_points(params, levels), integer, params, levels)
     evals = evaluate(targets, points, algorithm=algorithm, repeats=repeats, seed=seed,
                      window_mm=window_mm, jobs=jobs, scheduler=scheduler, cache=cache,
                      on_result=on_result)
     full = fit(evals, targets, params, levels=levels, radial_weight=radial_weight,
-               bootstrap=bootstrap, seed=seed)
+               bootstrap=bootstrap, seed=seed, integer=integer)
     loo = None
     if leave_one_out:
         rows = []
         for t in targets:
             f = fit(evals, targets, params, levels=levels, radial_weight=radial_weight,
-                    fit_on=[n for n in names if n != t.name], bootstrap=bootstrap, seed=seed)
+                    fit_on=[n for n in names if n != t.name], bootstrap=bootstrap, seed=seed,
+                    integer=integer)
             row = {"left_out": t.name, "measured": t.measured_bulk,
                    "predicted": f.predicted[t.name], "predicted_sd": f.predicted_sd[t.name],
                    "percent_error": 100.0 * (f.predicted[t.name] - t.measured_bulk)
@@ -520,6 +593,7 @@ def calibrate(targets: Sequence[Target], params: Sequence[Parameter], *, levels:
 
     prov = {"software": "bedscan", "version": version, "algorithm": algorithm,
             "params": [dataclasses.asdict(p) for p in params], "levels": levels,
+            "integer_params": list(integer),
             "repeats": repeats, "seed": seed, "seeds": [str(s) for s in
                                                         repeat_seeds(seed, repeats)],
             "window_mm": window_mm, "radial_weight": radial_weight, "bootstrap": bootstrap,

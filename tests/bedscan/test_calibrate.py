@@ -8,7 +8,8 @@ import pandas as pd
 import pytest
 
 from bedscan.workflows.calibrate import (CalibrationError, Parameter, Target, calibrate,
-                                         design_points, fit, parse_parameter, write_calibration)
+                                         design_points, fit, integer_design, integer_parameters,
+                                         parse_parameter, write_calibration)
 from simulate import spec_from_dict
 
 SPEC = spec_from_dict({"column": {"diameter_mm": 16.0, "fill_height_mm": 11.0},
@@ -87,6 +88,50 @@ def test_conflicting_beds_give_the_least_squares_compromise_and_a_bound_flag():
     f = fit(ev, [low], params, levels=3, bootstrap=10)
     assert f.values["friction.mu"] == pytest.approx(0.0, abs=1e-6)
     assert f.at_bound["friction.mu"]
+
+
+def test_integer_parameter_takes_whole_values_in_design_and_fit():
+    # tap.taps is a count: the design packs whole values, and the fit returns
+    # the whole value whose re-optimised cost is lowest, not the continuous one
+    mu, taps = Parameter("friction.mu", 0.0, 0.3), Parameter("tap.taps", 2, 9)
+    t0 = Target("A", SPEC, 0.4)
+    assert integer_parameters([t0], [mu, taps]) == ("tap.taps",)
+    pts = integer_design(design_points([mu, taps], 3), ("tap.taps",), [mu, taps], 3)
+    assert sorted({p["tap.taps"] for p in pts}) == [2.0, 6.0, 9.0]     # 5.5 -> 6
+    assert sorted({p["friction.mu"] for p in pts}) == [0.0, 0.15, 0.3]
+    with pytest.raises(CalibrationError, match="tap.taps=2:3.*repeated whole values"):
+        integer_design(design_points([Parameter("tap.taps", 2, 3)], 3), ("tap.taps",),
+                       [Parameter("tap.taps", 2, 3)], 3)
+    # two beds whose voidage is linear in mu and taps with different slopes;
+    # measured = the law at (mu 0.1, taps 4.4): whole taps must be 4 and mu
+    # the least-squares value with taps = 4, which the brute force below finds
+    slope = {"A": (0.2, -0.004), "B": (0.1, -0.008)}
+
+    def law(name, pt):
+        a, b = slope[name]
+        return 0.40 + a * pt["friction.mu"] + b * pt["tap.taps"]
+
+    targets = [Target(n, SPEC, law(n, {"friction.mu": 0.1, "tap.taps": 4.4})) for n in slope]
+    rows = []
+    for i, pt in enumerate(pts):
+        for t in targets:
+            rows.append({"target": t.name, "point": i, "repeat": 0, **pt, "bulk": law(t.name, pt)})
+    ev = pd.DataFrame(rows)
+    cont = fit(ev, targets, [mu, taps], levels=3, bootstrap=5)
+    assert cont.values["tap.taps"] == pytest.approx(4.4, abs=1e-4)
+    whole = fit(ev, targets, [mu, taps], levels=3, bootstrap=5, integer=("tap.taps",))
+    assert whole.values["tap.taps"] == 4.0
+
+    def cost(m, n):
+        return sum(((law(t.name, {"friction.mu": m, "tap.taps": n}) - t.measured_bulk)
+                    / t.measured_bulk) ** 2 for t in targets)
+
+    grid = np.linspace(0.0, 0.3, 30001)
+    best = min(((cost(m, n), m, n) for n in (4, 5) for m in grid))
+    assert best[2] == 4
+    assert whole.values["friction.mu"] == pytest.approx(best[1], abs=2e-5)
+    assert whole.cost == pytest.approx(0.5 * best[0], rel=1e-3)
+    assert whole.predicted["A"] == pytest.approx(law("A", whole.values), abs=1e-9)
 
 
 def test_calibrate_end_to_end_with_leave_one_out_and_cache(tmp_path):

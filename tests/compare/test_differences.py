@@ -55,3 +55,27 @@ def test_leave_one_out_is_judged_on_the_packed_value_where_there_is_one():
     assert rows[0]["judged_on"] == "packed at the fit"
     assert rows[1]["judged_percent_error"] == -2.5 and rows[1]["passed"]
     assert rows[1]["judged_on"] == "response surface"
+
+
+def test_sensitivity_rows_put_the_shipped_spec_among_its_variants():
+    from types import SimpleNamespace
+
+    from compare._validation_report import _sensitivity_label, _sensitivity_rows
+
+    spec = {"particle": {"diameter_mm": 8.6, "length_mm": 8.6},
+            "tubes": [{"radial_mm": 15.0}, {"radial_mm": 15.0}, {"radial_mm": 15.0}]}
+    rows = [{"bed": "TA1", "parameter": p, "value": v, "mean": 0.4, "sd": 0.0, "n": 2,
+             "measured": 0.409}
+            for p, v in (("particle.length_mm", 12.9), ("particle.length_mm", 10.75),
+                         ("tubes.radial_mm", 11.0), ("tubes.radial_mm", 13.0))]
+    result = SimpleNamespace(beds=[SimpleNamespace(name="TA1", spec=spec)], sensitivity=rows)
+    got = [(p, v, r is None) for _, p, v, r in _sensitivity_rows(result)]
+    assert got == [("particle.length_mm", 8.6, True), ("particle.length_mm", 10.75, False),
+                   ("particle.length_mm", 12.9, False), ("tubes.radial_mm", 11.0, False),
+                   ("tubes.radial_mm", 13.0, False), ("tubes.radial_mm", 15.0, True)]
+    assert _sensitivity_label("particle.length_mm", 12.9, spec) == ("pellet L/D", "1.5 (12.9 mm)")
+    assert _sensitivity_label("tubes.radial_mm", 11.0, spec) == ("tube circle radius", "11 mm")
+    # tubes on different circles: no single shipped radius to show
+    spec2 = {**spec, "tubes": [{"radial_mm": 15.0}, {"radial_mm": 12.0}]}
+    result2 = SimpleNamespace(beds=[SimpleNamespace(name="TA1", spec=spec2)], sensitivity=rows[2:])
+    assert [v for _, _, v, _ in _sensitivity_rows(result2)] == [11.0, 13.0]
