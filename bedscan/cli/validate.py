@@ -56,6 +56,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="a segmented scan of one of the beds (bedscan segment): its pellet orientation and "
                         "count are shown beside the predictions (repeatable)")
     p.add_argument("--no-picture", action="store_true", help="no 3-D picture of the beds")
+    p.add_argument("--cache", metavar="DIR", default=None,
+                   help="folder of packed repeats: those found there are read, not packed again; "
+                        "new ones are written there (keyed by spec, algorithm, seed, repeat and version)")
     p.set_defaults(run=run)
 
 
@@ -88,6 +91,8 @@ def run(args: argparse.Namespace) -> int:
             raise BedError(f"--measured {item!r}: expected NAME=BED.tif")
         measured[name.strip()] = read_bed(path.strip())
     Path(args.out).mkdir(parents=True, exist_ok=True)  # fail before the packing, not after it
+    if args.cache:
+        Path(args.cache).mkdir(parents=True, exist_ok=True)
 
     def progress(line: str) -> None:
         print(f"[{time.perf_counter() - t0:7.1f} s] {line}", file=sys.stderr, flush=True)
@@ -98,7 +103,8 @@ def run(args: argparse.Namespace) -> int:
                             n_rings=args.rings, radial_slices=args.radial_slices, measured=measured,
                             picture=not args.no_picture, progress=progress,
                             window_mm=args.window_mm if args.window_mm > 0 else None,
-                            plain_ratios=ratios, sensitivity=sensitivity, leave_one_out=loo)
+                            plain_ratios=ratios, sensitivity=sensitivity, leave_one_out=loo,
+                            cache=args.cache)
     files = write_validation(result, args.out)
     for b in result.beds:
         cgp, pac = b.group("digicgp"), b.group("digipac")

@@ -25,9 +25,9 @@ from .demo import (DEFAULT_OUT, DEMO_REPEATS, DEMO_VOXELS_PER_DP, DemoError, Dem
 from .regress import (FORMAT, METRICS, BedCheck, Drift, RegressError, RegressResult, bed_regress_metrics,
                       default_folder, regress)
 from .simulate import SimulatedBed, repeat_outputs, simulate_beds
-from .validate import SENSITIVITY_BEDS, run_validation, sensitivity_cases
+from .validate import SENSITIVITY_BEDS, cache_name, run_validation, sensitivity_cases
 
-__all__ = ["simulate_beds", "SimulatedBed", "repeat_outputs", "run_validation", "sensitivity_cases", "SENSITIVITY_BEDS",
+__all__ = ["simulate_beds", "SimulatedBed", "repeat_outputs", "run_validation", "sensitivity_cases", "SENSITIVITY_BEDS", "cache_name",
            "compare_report", "regress", "RegressResult", "RegressError", "BedCheck", "Drift",
            "bed_regress_metrics", "default_folder", "METRICS", "FORMAT",
            "run_demo", "DemoResult", "DemoError", "find_samples", "SampleSet",

@@ -10,18 +10,23 @@ them; :func:`compare.write_validation` writes the report.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import logging
 import math
+import os
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable, Literal, Mapping, Sequence
 
 from bedscan import PictureError, pictures_side_by_side
 from compare import (PAPER_WINDOW_MM, Bed, BedRepeats, BedscanError, Reference, ValidationError,
-                     ValidationResult, bulk_voidage, load_reference, orientation, validation_from_beds)
+                     ValidationResult, __version__, bulk_voidage, load_reference, orientation,
+                     read_bed, validation_from_beds, write_bed)
 from simulate import ALGORITHMS, BedSpec, executor, pack_repeat, spec_to_dict, spec_with
 
-__all__ = ["run_validation", "sensitivity_cases", "SENSITIVITY_BEDS"]
+__all__ = ["run_validation", "sensitivity_cases", "SENSITIVITY_BEDS", "cache_name"]
 
 log = logging.getLogger(__name__)
 
@@ -85,16 +90,49 @@ def _cost(spec: BedSpec, algorithm: str) -> float:
     return d * d * h * spec.lattice.voxels_per_dp ** 3 * (2.5 if algorithm == "digicgp" else 1.0)
 
 
-def _run_jobs(jobs: list[_Job], n_workers: int, progress: Callable[[str], None] | None) -> dict[_Key, Bed]:
+def cache_name(spec: BedSpec, algorithm: str, base_seed: int, repeat: int) -> str:
+    """File name of a packed repeat in a validation cache: a digest of the
+    spec, algorithm, base seed, repeat and package version.
+
+    >>> from simulate import load_spec, spec_path
+    >>> a = cache_name(load_spec(spec_path("TA1")), "digicgp", 1, 0)
+    >>> a == cache_name(load_spec(spec_path("TA1")), "digicgp", 1, 1)
+    False
+    >>> a.endswith(".tif") and len(a) == 28
+    True
+    """
+    text = json.dumps({"spec": spec_to_dict(spec), "algorithm": algorithm, "base_seed": int(base_seed),
+                       "repeat": int(repeat), "version": __version__}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:24] + ".tif"
+
+
+def _run_jobs(jobs: list[_Job], n_workers: int, progress: Callable[[str], None] | None,
+              cache: Path | None = None) -> dict[_Key, Bed]:
     order = sorted(jobs, key=lambda j: -j.cost)
     out: dict[_Key, Bed] = {}
+
+    def report(key: _Key, bed: Bed, what: str) -> None:
+        if progress is not None:
+            progress(f"{key[0]} {key[1]} {key[2]:g} vpd repeat {key[3]}: "
+                     f"bulk voidage {bulk_voidage(bed).voidage:.4f}, {what} [{len(out)}/{len(order)}]")
+
+    todo = []
+    for job in order:
+        hit = None if cache is None else cache / cache_name(job.spec, job.algorithm, job.base_seed,
+                                                            job.key[3])
+        if hit is not None and hit.exists():
+            out[job.key] = read_bed(hit)
+            report(job.key, out[job.key], f"from the cache {hit.name}")
+        else:
+            todo.append(job)
+    by_key = {j.key: j for j in todo}
     with executor(n_workers) as ex:
-        for key, bed, wall_s in ex.map(_pack_job, order, ordered=False):
+        for key, bed, wall_s in ex.map(_pack_job, todo, ordered=False):
+            if cache is not None:
+                j = by_key[key]
+                write_bed(cache / cache_name(j.spec, j.algorithm, j.base_seed, key[3]), bed)
             out[key] = bed
-            if progress is not None:
-                progress(f"{key[0]} {key[1]} {key[2]:g} vpd repeat {key[3]}: "
-                         f"bulk voidage {bulk_voidage(bed).voidage:.4f}, {wall_s:.1f} s "
-                         f"[{len(out)}/{len(order)}]")
+            report(key, bed, f"{wall_s:.1f} s")
     return out
 
 
@@ -107,7 +145,8 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
                    progress: Callable[[str], None] | None = None,
                    window_mm: float | None = PAPER_WINDOW_MM, plain_ratios: Sequence[float] = (),
                    sensitivity: Sequence[tuple[str, str, Any]] = (),
-                   leave_one_out: Sequence[Mapping[str, Any]] = ()) -> ValidationResult:
+                   leave_one_out: Sequence[Mapping[str, Any]] = (),
+                   cache: str | os.PathLike | None = None) -> ValidationResult:
     """Pack the paper's beds (and plain tubes, and a resolution series) and measure them.
 
     Parameters
@@ -164,6 +203,12 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
         against the unchanged bed.
     leave_one_out : sequence of mapping, optional
         The leave-one-out rows of a calibration, tabulated and judged.
+    cache : path-like, optional
+        Folder of packed repeats (bed files named by :func:`cache_name`:
+        spec, algorithm, seed, repeat and package version): a repeat found
+        there is read, not packed again; a new one is written there
+        atomically. A later validation with more repeats, or with the same
+        plain tubes, packs only what is new.
 
     Returns
     -------
@@ -251,7 +296,11 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
     for *_, v in variants:
         add(v, "digicgp", repeats)
     log.info("validation: %d packing jobs on %d worker(s)", len(jobs_by_key), jobs)
-    packed = _run_jobs(list(jobs_by_key.values()), jobs, progress)
+    folder = None
+    if cache is not None:
+        folder = Path(cache)
+        folder.mkdir(parents=True, exist_ok=True)
+    packed = _run_jobs(list(jobs_by_key.values()), jobs, progress, folder)
 
     def repeats_of(spec: BedSpec, n: int, algs: Sequence[str] = ALGORITHMS) -> BedRepeats:
         vpd = float(spec.lattice.voxels_per_dp)

@@ -139,3 +139,30 @@ def test_bad_arguments():
         run_validation([spec_from_dict(dict(TINY_TA1, name="XY9"))], repeats=1)
     with pytest.raises(ValidationError, match="resolution repeats"):
         run_validation([], resolution_bed=spec_from_dict(TINY_TA1), repeats=1)
+
+
+def test_cache_serves_packed_repeats_and_gives_the_same_report(tmp_path):
+    # a run with a cache, then one with one more repeat: the first repeats come
+    # from the cache (named by spec, algorithm, seed, repeat), only the new one
+    # is packed, and the shared figures are the same as without a cache
+    from bedscan.workflows import cache_name
+
+    plain = [spec_from_dict(TINY_CYL)]
+    lines = []
+    first = run_validation([], plain=plain, repeats=1, jobs=1, cache=tmp_path / "c",
+                           progress=lines.append)
+    names = sorted(p.name for p in (tmp_path / "c").iterdir())
+    assert names == sorted(cache_name(plain[0], a, 1, 0) for a in ("digicgp", "digipac"))
+    assert not any("from the cache" in ln for ln in lines)
+    lines.clear()
+    second = run_validation([], plain=plain, repeats=2, jobs=1, cache=tmp_path / "c",
+                            progress=lines.append)
+    assert sum("from the cache" in ln for ln in lines) == 2 and len(lines) == 4
+    assert len(list((tmp_path / "c").iterdir())) == 4
+    plain_ref = run_validation([], plain=plain, repeats=2, jobs=1)
+    for alg in ("digicgp", "digipac"):
+        a = second.plain[0].comparison.group(alg)
+        b = plain_ref.plain[0].comparison.group(alg)
+        assert a.n == 2 and a.bulk_mean == b.bulk_mean and a.bulk_sd == b.bulk_sd
+        np.testing.assert_array_equal(a.radial_mean, b.radial_mean)
+    assert first.plain[0].comparison.group("digicgp").n == 1
