@@ -46,7 +46,7 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -213,17 +213,21 @@ def _get(spec: BedSpec, name: str) -> Any:
     return hits[0] if len(hits) == 1 else None
 
 
-def evaluate(targets: Sequence[Target], points: Sequence[dict[str, float]], *,
+def evaluate(targets: Sequence[Target],
+             points: Sequence[dict[str, float]] | Mapping[str, Sequence[dict[str, float]]], *,
              algorithm: str = "digicgp", repeats: int = 2, seed: int = 1,
              window_mm: float | None = PAPER_WINDOW_MM, n_rings: int = 50, jobs: int = 1,
              scheduler: str | None = None, cache: str | os.PathLike | None = None,
              on_result: Callable[[dict[str, Any]], None] | None = None) -> pd.DataFrame:
     """Pack every target at every point, ``repeats`` times with common seeds.
 
-    Returns one row per (target, point, repeat): ``target, point, repeat,
-    seed`` and the parameter values, ``bulk`` and ``radial`` (list).
-    Results found in ``cache`` (a folder of JSON files) are not re-packed;
-    new ones are written there atomically.
+    ``points`` is one list for every target, or a mapping from target name
+    to that target's own points (the leave-one-out verification packs each
+    left-out bed at its own fit, all in one pool). Returns one row per
+    (target, point, repeat): ``target, point, repeat, seed`` and the
+    parameter values, ``bulk`` and ``radial`` (list). Results found in
+    ``cache`` (a folder of JSON files) are not re-packed; new ones are
+    written there atomically.
     """
     seeds = repeat_seeds(seed, repeats)
     folder = Path(cache) if cache is not None else None
@@ -231,7 +235,8 @@ def evaluate(targets: Sequence[Target], points: Sequence[dict[str, float]], *,
         folder.mkdir(parents=True, exist_ok=True)
     rows, todo = [], []
     for t in targets:
-        for i, values in enumerate(points):
+        own = points.get(t.name, ()) if isinstance(points, Mapping) else points
+        for i, values in enumerate(own):
             spec = _spec_at(t.spec, values)
             for r, s in enumerate(seeds):
                 key = _key(spec, algorithm, s, window_mm, n_rings)
@@ -566,10 +571,17 @@ def calibrate(targets: Sequence[Target], params: Sequence[Parameter], *, levels:
     loo = None
     if leave_one_out:
         rows = []
+        fits = {t.name: fit(evals, targets, params, levels=levels, radial_weight=radial_weight,
+                            fit_on=[n for n in names if n != t.name], bootstrap=bootstrap,
+                            seed=seed, integer=integer) for t in targets}
+        checks = None
+        if verify:      # every left-out bed at its own fit, in one pool
+            checks = evaluate(targets, {n: [f.values] for n, f in fits.items()},
+                              algorithm=algorithm, repeats=repeats, seed=seed,
+                              window_mm=window_mm, jobs=jobs, scheduler=scheduler, cache=cache,
+                              on_result=on_result)
         for t in targets:
-            f = fit(evals, targets, params, levels=levels, radial_weight=radial_weight,
-                    fit_on=[n for n in names if n != t.name], bootstrap=bootstrap, seed=seed,
-                    integer=integer)
+            f = fits[t.name]
             row = {"left_out": t.name, "measured": t.measured_bulk,
                    "predicted": f.predicted[t.name], "predicted_sd": f.predicted_sd[t.name],
                    "percent_error": 100.0 * (f.predicted[t.name] - t.measured_bulk)
@@ -578,10 +590,8 @@ def calibrate(targets: Sequence[Target], params: Sequence[Parameter], *, levels:
                 row[p.name] = f.values[p.name]
                 row[f"{p.name}_sd"] = f.sd[p.name]
                 row[f"{p.name}_at_bound"] = f.at_bound[p.name]
-            if verify:
-                ev = evaluate([t], [f.values], algorithm=algorithm, repeats=repeats, seed=seed,
-                              window_mm=window_mm, jobs=jobs, scheduler=scheduler, cache=cache,
-                              on_result=on_result)
+            if checks is not None:
+                ev = checks[checks["target"] == t.name]
                 row["simulated"] = float(ev["bulk"].mean())
                 row["simulated_sd"] = float(ev["bulk"].std(ddof=1)) if len(ev) > 1 else None
                 row["simulated_n"] = int(len(ev))

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from bedscan.workflows.calibrate import (CalibrationError, Parameter, Target, calibrate,
-                                         design_points, fit, integer_design, integer_parameters,
+                                         design_points, evaluate, fit, integer_design, integer_parameters,
                                          parse_parameter, write_calibration)
 from simulate import spec_from_dict
 
@@ -143,9 +143,14 @@ def test_calibrate_end_to_end_with_leave_one_out_and_cache(tmp_path):
     targets = [Target("small", SPEC, 0.55), Target("wide", other, 0.55)]
     seen = []
     res = calibrate(targets, params, levels=2, repeats=1, seed=2, leave_one_out=True,
-                    algorithm="digipac", cache=tmp_path / "cache", bootstrap=10,
+                    verify=True, algorithm="digipac", cache=tmp_path / "cache", bootstrap=10,
                     on_result=seen.append)
-    assert len(seen) == 4 and not res.evaluations["cached"].any()
+    # 4 design packings, then each left-out bed packed at its own fit unless
+    # that fit is a design point (then the cache has it)
+    assert not res.evaluations["cached"].any()
+    new = [r["left_out"] for _, r in res.leave_one_out.iterrows()
+           if r["friction.mu"] not in (0.0, 0.3)]
+    assert len(seen) == 4 + len(new) and [r["target"] for r in seen[4:]] == new
     # friction loosens these beds: bulk rises with mu on both
     for name in ("small", "wide"):
         e = res.evaluations[res.evaluations["target"] == name].sort_values("friction.mu")
@@ -153,6 +158,12 @@ def test_calibrate_end_to_end_with_leave_one_out_and_cache(tmp_path):
     loo = res.leave_one_out
     assert list(loo["left_out"]) == ["small", "wide"]
     assert np.isfinite(loo["predicted"]).all()
+    assert list(loo["simulated_n"]) == [1, 1]
+    for _, row in loo.iterrows():           # the packed check is the bed at its own fit
+        own = evaluate([t for t in targets if t.name == row["left_out"]],
+                       [{"friction.mu": row["friction.mu"]}], algorithm="digipac", repeats=1,
+                       seed=2, cache=tmp_path / "cache")
+        assert own["cached"].all() and own["bulk"].iloc[0] == row["simulated"]
     files = write_calibration(res, tmp_path / "out")
     doc = json.loads(files["calibration"].read_text())
     assert doc["fit"]["fitted_on"] == ["small", "wide"]
