@@ -71,7 +71,7 @@ def _spec(name: str):
 def run(args: argparse.Namespace) -> int:
     from bedscan.workflows import run_validation, sensitivity_cases
     from bedscan.workflows.calibrate import read_leave_one_out
-    from compare import write_validation
+    from compare import ValidationError, write_validation
 
     t0 = time.perf_counter()
     resolutions = parse_numbers(args.resolutions, "--resolutions")
@@ -90,6 +90,8 @@ def run(args: argparse.Namespace) -> int:
         if not sep or not name.strip() or not path.strip():
             raise BedError(f"--measured {item!r}: expected NAME=BED.tif")
         measured[name.strip()] = read_bed(path.strip())
+    if args.cache and Path(args.cache).exists() and not Path(args.cache).is_dir():
+        raise ValidationError(f"--cache {args.cache}: exists and is not a folder")
     Path(args.out).mkdir(parents=True, exist_ok=True)  # fail before the packing, not after it
     if args.cache:
         Path(args.cache).mkdir(parents=True, exist_ok=True)

@@ -542,6 +542,14 @@ def _calibrate_bad_range(folder: Path) -> Setup:
                       "dir")], ("TA1.toml", "friction.mu", "-0.5"), r"must be >= 0")
 
 
+def _validate_cache_is_a_file(folder: Path) -> Setup:
+    cache = folder / "beds.cache"
+    cache.write_text("not a folder\n")
+    return Setup([Run(["validate", "--beds", "TA1", "--repeats", "1", "--skip-resolution",
+                       "--cache", str(cache)], "dir")],
+                 ("beds.cache",), r"not a folder")
+
+
 def _folder_output_onto_a_file(command: str) -> Callable[[Path], Setup]:
     """``--out`` of a command that makes a folder names an existing file."""
     def build(folder: Path) -> Setup:
@@ -568,6 +576,7 @@ OUTPUT_CASES = [
       for command in ("render", "compare", "demo", "sweep", "calibrate")),
     Case("spec-sweep-bad-value", _sweep_bad_param, ("sweep",)),
     Case("calibrate-bad-range", _calibrate_bad_range, ("calibrate",)),
+    Case("validate-cache-is-a-file", _validate_cache_is_a_file, ("validate",)),
     Case("out-is-a-folder-scan", _scan_into_folder, ("scan",)),
     Case("out-is-a-folder-simulate", _simulate_into_folder, ("simulate",)),
 ]
