@@ -105,18 +105,33 @@ def industrial(args: argparse.Namespace) -> None:
     r = json.loads(out.stdout.strip().splitlines()[-1])
     print(HEADER)
     print(row(f"industrial {algo}", r), flush=True)
-    rows = [json.loads(line) for line in log_path.read_text().splitlines() if line.strip()]
-    ends: dict[int, dict] = {}
+    growth(log_path, r["pellets"], r["cpu_s"], args.plot)
+
+
+def growth(log_path: Path, pellets: int | None = None, cpu_s: float | None = None,
+           plot: str | None = None) -> None:
+    """Growth of time with pellets from a progress log of ``--industrial``:
+    the cumulative CPU time to have poured N pellets, and the CPU time of each
+    handful against the pellets already in the bed."""
+    rows = [json.loads(line) for line in Path(log_path).read_text().splitlines()
+            if line.strip().startswith("{")]
+    done = [x for x in rows if x.get("stage") == "done"]
+    if pellets is None and done:
+        pellets, cpu_s = done[-1]["poured"], done[-1]["cpu"]
+    # each handful: from the first log row of its batch (just poured) to the first
+    # row of the next; the log writes a row at every change of batch
+    firsts: dict[int, dict] = {}
     for x in rows:
-        if x["batch"] > 0:
-            ends[x["batch"]] = x
-    # the log row of batch b + 1's first call holds b's end closely enough: use the
-    # last row logged within each batch
-    pts = [(ends[b]["poured"], ends[b]["cpu"]) for b in sorted(ends)]
-    pts.append((r["pellets"], r["cpu_s"]))
-    n = [p[0] for p in pts]
-    c = [p[1] for p in pts]
-    per = [(n[i], c[i + 1] - c[i]) for i in range(len(n) - 1) if c[i + 1] > c[i]]
+        if x["batch"] > 0 and x["batch"] not in firsts:
+            firsts[x["batch"]] = x
+    bs = sorted(firsts)
+    marks = [(firsts[b]["poured"], firsts[b]["cpu"]) for b in bs]
+    if pellets is not None and cpu_s is not None:
+        marks.append((pellets, cpu_s))
+    n = [marks[i][0] for i in range(len(marks) - 1)]         # pellets once handful i is in
+    c = [marks[i + 1][1] for i in range(len(marks) - 1)]     # CPU once it has settled
+    per = [(n[i], marks[i + 1][1] - marks[i][1]) for i in range(len(n))
+           if marks[i + 1][1] > marks[i][1]]
     for lo in (0, 2000):
         k = [i for i in range(len(n)) if n[i] >= lo and c[i] > 0]
         if len(k) > 2:
@@ -128,6 +143,24 @@ def industrial(args: argparse.Namespace) -> None:
               f"{slope([p[0] for p in late], [p[1] for p in late]):.2f} beyond 2,000 pellets; "
               f"median {statistics.median(p[1] for p in late):.1f} s per handful")
     print(f"progress log: {log_path}")
+    if plot:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+        ax[0].loglog(n, c, "o-", ms=3, label="CPU to have poured N pellets")
+        ax[0].loglog(n, [c[-1] * (v / n[-1]) ** 1.1 for v in n], ":", color="grey",
+                     label="pellets^1.1")
+        ax[0].set(xlabel="pellets poured", ylabel="CPU seconds (both threads)",
+                  title="cumulative time")
+        ax[0].legend()
+        ax[1].plot([p[0] for p in per], [p[1] for p in per], "o", ms=3)
+        ax[1].set(xlabel="pellets already poured", ylabel="CPU seconds",
+                  title="time per handful", ylim=(0, None))
+        fig.tight_layout()
+        fig.savefig(plot, dpi=100)
+        print(f"plot: {plot}")
 
 
 def run_one(spec: str, algorithm: str, seed: int, overrides: dict | None = None,
@@ -340,15 +373,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--industrial", action="store_true",
                     help="the industrial bed once with a progress log (--log): time, memory, growth")
     ap.add_argument("--log", default=None, help="progress log of --industrial (JSON lines)")
+    ap.add_argument("--growth", metavar="LOG", default=None,
+                    help="only the growth figures (and --plot) of an --industrial progress log")
     ap.add_argument("--spec-dir", default=None,
                     help="folder of the paper beds' specs (default data/beds; an older engine "
                          "needs its own checkout's specs)")
     args = ap.parse_args(argv)
+    if args.growth:
+        growth(Path(args.growth), plot=args.plot)
+        return 0
 
     print(load())
-    run_one("data/beds/TA1.toml", "digipac", 1, {"column.fill_height_mm": 30.0})   # warm-up
+    warm = spec_file(args, "TA1")        # a spec both engines read
+    run_one(warm, "digipac", 1, {"column.fill_height_mm": 30.0})   # warm-up
     if args.against:
-        run_one("data/beds/TA1.toml", "digipac", 1, {"column.fill_height_mm": 30.0}, args.against)
+        run_one(warm, "digipac", 1, {"column.fill_height_mm": 30.0}, args.against)
     chosen = False
     if args.cli:
         cli(args)
@@ -362,6 +401,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.industrial:
         industrial(args)
         chosen = True
+
     if args.quick or not chosen:
         paper_beds(args)
     if not (args.quick or chosen):

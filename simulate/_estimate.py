@@ -34,9 +34,10 @@ _PELLET_BYTES = 8 * (4 + 3 + 4 + 1 + 1 + 1 + 3 + 3 + 1 + 1 + 4)
 #: bytes per voxel of the finished bed at its peak: int32 labels, uint8 phase, the
 #: boolean solid mask, and the little-endian copy of the labels the writer compresses
 _BED_BYTES_PER_VOXEL = 4 + 1 + 1 + 4
-#: seconds per pellet per voxels_per_dp**3 (one core; measured on a 2-core Xeon at
-#: 8-16 voxels per dp on the TA1 bed: 2-3 us DigiPac, 7-11 us DigiCGP)
-ROUGH_S_PER_PELLET_VPD3 = {"digipac": 3e-6, "digicgp": 1e-5}
+#: seconds per pellet per voxels_per_dp**3 (one thread; measured on a 2-core Xeon at
+#: 2.6 GHz at 16 voxels per dp, CPU time over the pellets estimated here, handful-tapped
+#: TA1 / TA2 specs: DigiPac 2.8 / 4.1 us, DigiCGP 7.6 / 12.5 us; the geometric means)
+ROUGH_S_PER_PELLET_VPD3 = {"digipac": 3.4e-6, "digicgp": 9.7e-6}
 #: solid fraction of a random packing, for the expected pellet count (capacity uses 0.78)
 _SOLID_FRACTION = 0.6
 
