@@ -27,7 +27,8 @@ from .regress import (FORMAT, METRICS, BedCheck, Drift, RegressError, RegressRes
 from .simulate import SimulatedBed, repeat_outputs, simulate_beds
 from .validate import SENSITIVITY_BEDS, cache_name, run_validation, sensitivity_cases
 
-__all__ = ["simulate_beds", "SimulatedBed", "repeat_outputs", "run_validation", "sensitivity_cases", "SENSITIVITY_BEDS", "cache_name",
+__all__ = ["simulate_beds", "SimulatedBed", "repeat_outputs",
+           "run_validation", "sensitivity_cases", "SENSITIVITY_BEDS", "cache_name",
            "compare_report", "regress", "RegressResult", "RegressError", "BedCheck", "Drift",
            "bed_regress_metrics", "default_folder", "METRICS", "FORMAT",
            "run_demo", "DemoResult", "DemoError", "find_samples", "SampleSet",
