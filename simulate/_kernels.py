@@ -23,7 +23,8 @@ state words are arguments, so that a checkpoint holds the exact state: one
 stream for pouring, and one per pellet for its steps (so that a sweep can
 step pellets on several threads with a result independent of the thread
 count, see :func:`run_sweeps`). The digitiser is :mod:`simulate._digitise`,
-the bit-grid helpers :mod:`simulate._grid`.
+the translation test :mod:`simulate._translate`, the bit-grid helpers
+:mod:`simulate._grid`.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from ._friction import FREE, HELD, support_state
 from ._grid import (U1, XPAD, _DEBRUIJN, _DEBRUIJN_INDEX, _grid_get,  # noqa: F401
                     _shift, _word_split, body_free, body_xor)
 from ._jit import JIT_FLAGS, PARALLEL_FLAGS
+from ._translate import _test_translate  # noqa: F401  (used here and by _tapping)
 
 # stats counters
 ST_ATTEMPTS, ST_TRANS_TESTED, ST_TRANS_ACCEPTED, ST_UP_ACCEPTED = 0, 1, 2, 3
@@ -161,71 +163,6 @@ def random_quat(s, out):
 
 # ---------------------------------------------------------------- moves
 @njit(**JIT_FLAGS)
-def _test_translate(grid, rows, box, az, ay, ax, dz, dy, dx, collect, fv):
-    """Test the leading face of a one-voxel move; True if free.
-
-    With ``collect``, every colliding voxel pair adds to ``fv``:
-    ``fv[0:3]`` net force (unit vectors from the collision point to the
-    centre), ``fv[3:6]`` net torque (unit force normal to the contact face,
-    ``-d/|d|``, at the collision point), ``fv[6]`` the number of pairs;
-    positions in voxel units from the centre, ``(x, y, z)``.
-    """
-    S = rows.shape[0]
-    NZ, NY = grid.shape[0], grid.shape[1]
-    half = S // 2 + CENTRE_OFFSET
-    free = True
-    dn = math.sqrt(dz * dz + dy * dy + dx * dx)
-    nx, ny, nz = -dx / dn, -dy / dn, -dz / dn
-    w, sh, sh2, two = _word_split(ax + XPAD)   # per call, not per row
-    for a in range(box[0], box[1] + 1):
-        a2 = a + dz
-        z = az + a2
-        z_in = 0 <= z < NZ
-        a_in = 0 <= a2 < S
-        for b in range(box[2], box[3] + 1):
-            m = rows[a, b]
-            if m == 0:
-                continue
-            b2 = b + dy
-            nm = _shift(m, dx)
-            if a_in and 0 <= b2 < S:
-                nm &= ~rows[a2, b2]
-            if nm == 0:
-                continue
-            y = ay + b2
-            if not z_in or y < 0 or y >= NY:
-                hit = nm
-            else:
-                v = grid[z, y, w] >> sh
-                if two:
-                    v |= grid[z, y, w + 1] << sh2
-                hit = v & nm
-            if hit == 0:
-                continue
-            if not collect:
-                return False
-            free = False
-            ry = b2 + 0.5 - 0.5 * dy - half
-            rz = a2 + 0.5 - 0.5 * dz - half
-            while hit:
-                low = hit & (~hit + U1)
-                hit ^= low
-                c = _DEBRUIJN_INDEX[(low * _DEBRUIJN) >> np.uint64(58)]
-                rx = c + 0.5 - 0.5 * dx - half
-                r2 = rx * rx + ry * ry + rz * rz
-                if r2 > 0:
-                    inv = 1.0 / math.sqrt(r2)
-                    fv[0] -= rx * inv
-                    fv[1] -= ry * inv
-                    fv[2] -= rz * inv
-                fv[3] += ry * nz - rz * ny
-                fv[4] += rz * nx - rx * nz
-                fv[5] += rx * ny - ry * nx
-                fv[6] += 1.0
-    return free
-
-
-@njit(**JIT_FLAGS)
 def _apply_translate(grid, rows, box, anchor, p, dz, dy, dx):
     az, ay, ax = anchor[p, 0], anchor[p, 1], anchor[p, 2]
     body_xor(grid, rows, box, az, ay, ax)
@@ -254,15 +191,17 @@ def _try_rotate(grid, rows, rbox, anchor, quat, p, axx, axy, axz, angle,
     a1 = max(ob[1], sbox[1])
     b0 = min(ob[2], sbox[2])
     b1 = max(ob[3], sbox[3])
+    # branch-free: an unchanged row xors zero into words of this pellet's own
+    # rows, which no other thread touches (see run_sweeps)
     w, sh, sh2, two = _word_split(ax + XPAD)
+    sh2m = sh2 & np.uint64(63)
+    hm = ~np.uint64(0) if two else np.uint64(0)
     for a in range(a0, a1 + 1):
         z = az + a
         for b in range(b0, b1 + 1):
             diff = old[a, b] ^ scratch[a, b]
-            if diff != 0:
-                grid[z, ay + b, w] ^= diff << sh
-                if two:
-                    grid[z, ay + b, w + 1] ^= diff >> sh2
+            grid[z, ay + b, w] ^= diff << sh
+            grid[z, ay + b, w + 1] ^= (diff >> sh2m) & hm
             old[a, b] = scratch[a, b]
     for k in range(4):
         rbox[p, k] = sbox[k]
@@ -483,7 +422,7 @@ def run_sweeps(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque
 def _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, start, fill,
                colour_cells, n_colour):
     """Sort the active pellets by cell (stable: ``active`` order within a
-    cell) and list the occupied cells of each colour."""
+    cell) and list the occupied cells of each colour, most pellets first."""
     for c in range(n_cells + 1):
         start[c] = 0
     for j in range(n_active):
@@ -501,9 +440,17 @@ def _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, 
     for k in range(4):
         n_colour[k] = 0
     for c in range(n_cells):
-        if start[c + 1] > start[c]:
+        load = start[c + 1] - start[c]
+        if load > 0:
+            # most pellets first (ties: cell order), so that the threads,
+            # taking cells one at a time, finish a phase together; the cells of
+            # a phase are independent, so their order does not change the bed
             k = ((c // ncy) % 2) * 2 + (c % ncy) % 2
-            colour_cells[k, n_colour[k]] = c
+            i = n_colour[k]
+            while i > 0 and start[colour_cells[k, i - 1] + 1] - start[colour_cells[k, i - 1]] < load:
+                colour_cells[k, i] = colour_cells[k, i - 1]
+                i -= 1
+            colour_cells[k, i] = c
             n_colour[k] += 1
 
 
@@ -523,6 +470,7 @@ def _sweep_phases(grid, rows, rbox, anchor, quat, zmin, count, guide, force, tor
     else:
         rebound = 0.0
     done = 0
+    settled = False
     while done < max_sweeps:
         _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, start, fill,
                    colour_cells, n_colour)
@@ -547,8 +495,8 @@ def _sweep_phases(grid, rows, rbox, anchor, quat, zmin, count, guide, force, tor
                     settled = False
                     break
             if settled:
-                return done, True
-    return done, False
+                break
+    return done, settled
 
 
 @njit(**JIT_FLAGS)
