@@ -438,6 +438,7 @@ def fit(evaluations: pd.DataFrame, targets: Sequence[Target], params: Sequence[P
     cost = float(best.cost)
     if integer:
         best.x, cost = _snap_integers(best.x, surfs, used, params, radial_weight, integer)
+        best.x = np.where(np.abs(np.abs(best.x) - 1.0) < 1e-6, np.sign(best.x), best.x)
     values = _unscale(params, best.x)
     for name in integer:
         values[name] = float(round(values[name]))
