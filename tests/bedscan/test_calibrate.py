@@ -132,6 +132,12 @@ def test_integer_parameter_takes_whole_values_in_design_and_fit():
     assert whole.values["friction.mu"] == pytest.approx(best[1], abs=2e-5)
     assert whole.cost == pytest.approx(0.5 * best[0], rel=1e-3)
     assert whole.predicted["A"] == pytest.approx(law("A", whole.values), abs=1e-9)
+    # beds that want mu below its range: mu lands exactly on the bound (0, not a
+    # tiny positive value that would switch friction on), taps still whole
+    low = [Target(n, SPEC, law(n, {"friction.mu": 0.0, "tap.taps": 6.3}) - 0.01) for n in slope]
+    on_bound = fit(ev, low, [mu, taps], levels=3, bootstrap=5, integer=("tap.taps",))
+    assert on_bound.values["friction.mu"] == 0.0 and on_bound.at_bound["friction.mu"]
+    assert float(on_bound.values["tap.taps"]).is_integer()
 
 
 def test_calibrate_end_to_end_with_leave_one_out_and_cache(tmp_path):
