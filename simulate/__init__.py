@@ -12,7 +12,8 @@ Pack the shipped TA1 spec, here filled to 30 mm only and at 8 voxels per dp:
 True
 """
 
-from ._ensemble import (SEED_RULE, EnsembleError, EnsembleResult, RepeatResult, executor, pack_repeat,
+from ._ensemble import (SEED_RULE, EnsembleError, EnsembleResult, RepeatResult, engine_digest, executor,
+                        pack_repeat,
                         repeat_seeds, run_ensemble, sweep_points, write_ensemble, write_repeat_bed)
 from ._mesh_shapes import (SHAPE_FACTORIES, MeshShape, ShapeFileError, mesh_occupancy, mesh_shape,
                            raschig_ring, raschig_ring_mesh, shape_surface_from_description,
@@ -36,7 +37,8 @@ __all__ = [
     "BedSpec", "ColumnSpec", "TubeSpec", "ParticleSpec", "LatticeSpec", "PourSpec",
     "SettleSpec", "MotionSpec", "DigiCGPSpec", "TapSpec", "RunSpec", "FrictionSpec", "ALGORITHMS", "PROTOCOLS",
     "Shape", "Sphere", "Cylinder", "TemplateShape", "voxelise",
-    "run_ensemble", "repeat_seeds", "pack_repeat", "SEED_RULE", "executor", "sweep_points",
+    "run_ensemble", "repeat_seeds", "pack_repeat", "engine_digest", "SEED_RULE", "executor",
+    "sweep_points",
     "write_ensemble", "write_repeat_bed", "EnsembleResult", "RepeatResult", "EnsembleError",
     "MeshShape", "ShapeFileError", "SHAPE_FACTORIES", "mesh_occupancy", "mesh_shape",
     "template_shape", "shape_surface_from_description", "raschig_ring", "raschig_ring_mesh", "trilobe", "trilobe_mesh",

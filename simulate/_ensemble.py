@@ -27,6 +27,8 @@ import contextlib
 import dataclasses
 import itertools
 import json
+import functools
+import hashlib
 import logging
 import multiprocessing
 import os
@@ -46,7 +48,8 @@ from ._pack import available_cores, limit_threads, pack
 from ._spec import BedSpec, spec_to_dict, spec_with
 
 __all__ = [
-    "EnsembleError", "RepeatResult", "EnsembleResult", "repeat_seeds", "pack_repeat", "sweep_points",
+    "EnsembleError", "RepeatResult", "EnsembleResult", "repeat_seeds", "pack_repeat", "engine_digest",
+    "sweep_points",
     "executor", "run_ensemble", "write_ensemble", "write_repeat_bed", "SEED_RULE",
 ]
 
@@ -80,6 +83,27 @@ def repeat_seeds(seed: int, n: int) -> list[int]:
 def _repeat_seed(seed: int, repeat: int) -> int:
     """Seed of repeat ``repeat`` of base ``seed`` (the rule of :func:`repeat_seeds`)."""
     return int(np.random.SeedSequence(seed, spawn_key=(repeat,)).generate_state(1, np.uint64)[0])
+
+
+@functools.lru_cache(maxsize=1)
+def engine_digest() -> str:
+    """The packing engine's identity: SHA-256 (16 hex digits) of every module of ``simulate``.
+
+    Two installations with the same digest pack the same bed from the same
+    spec and seed; caches of packed beds (``bedscan validate --cache``,
+    ``bedscan calibrate --cache``) key on it, so that an engine change, even
+    within one package version, never serves a bed of the earlier engine.
+    Any edit of the package's source changes it (conservatively: also one
+    that leaves every bed the same).
+    """
+    return _source_digest(Path(__file__).parent)
+
+
+def _source_digest(folder: Path) -> str:
+    h = hashlib.sha256()
+    for path in sorted(folder.glob("*.py")):
+        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
 
 
 SEED_RULE = "SeedSequence(base_seed, spawn_key=(repeat,))"

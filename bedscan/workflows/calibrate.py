@@ -8,7 +8,7 @@ fit never steers a simulation optimiser directly. It runs in three steps:
    ends included), ``repeats`` times. Repeat ``i`` uses the same seed at
    every point and for every bed (common random numbers), so the
    differences between points are not blurred by seed noise. Results are
-   cached by (spec, algorithm, seed, window): a later fit, a
+   cached by (spec, algorithm, seed, window, engine): a later fit, a
    leave-one-out or a widened design re-packs nothing it already has.
 2. **Response surfaces.** Per bed, the bulk voidage (and, for a bed given
    as a scanned file, every ring of its radial profile) is fitted by least
@@ -53,7 +53,7 @@ import pandas as pd
 
 from compare import (PAPER_WINDOW_MM, BedscanError, atomic_path, bulk_voidage, load_reference,
                      radial_voidage, read_bed, write_json)
-from simulate import (BedSpec, executor, load_spec, pack, repeat_seeds, spec_path, spec_to_dict,
+from simulate import (BedSpec, engine_digest, executor, load_spec, pack, repeat_seeds, spec_path, spec_to_dict,
                       spec_with)
 
 __all__ = ["CalibrationError", "Parameter", "Target", "parse_parameter", "table1_target",
@@ -180,7 +180,8 @@ class _Task:
 
 def _key(spec: BedSpec, algorithm: str, seed: int, window_mm: float | None, n_rings: int) -> str:
     text = json.dumps({"spec": spec_to_dict(spec), "algorithm": algorithm, "seed": int(seed),
-                       "window_mm": window_mm, "n_rings": n_rings}, sort_keys=True)
+                       "window_mm": window_mm, "n_rings": n_rings, "engine": engine_digest()},
+                      sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 

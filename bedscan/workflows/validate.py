@@ -24,7 +24,7 @@ from bedscan import PictureError, pictures_side_by_side
 from compare import (PAPER_WINDOW_MM, Bed, BedRepeats, BedscanError, Reference, ValidationError,
                      ValidationResult, __version__, bulk_voidage, load_reference, orientation,
                      read_bed, validation_from_beds, write_bed)
-from simulate import ALGORITHMS, BedSpec, executor, pack_repeat, spec_to_dict, spec_with
+from simulate import ALGORITHMS, BedSpec, engine_digest, executor, pack_repeat, spec_to_dict, spec_with
 
 __all__ = ["run_validation", "sensitivity_cases", "SENSITIVITY_BEDS", "cache_name"]
 
@@ -92,7 +92,8 @@ def _cost(spec: BedSpec, algorithm: str) -> float:
 
 def cache_name(spec: BedSpec, algorithm: str, base_seed: int, repeat: int) -> str:
     """File name of a packed repeat in a validation cache: a digest of the
-    spec, algorithm, base seed, repeat and package version.
+    spec, algorithm, base seed, repeat, package version and engine
+    (:func:`simulate.engine_digest`).
 
     >>> from simulate import load_spec, spec_path
     >>> a = cache_name(load_spec(spec_path("TA1")), "digicgp", 1, 0)
@@ -102,7 +103,8 @@ def cache_name(spec: BedSpec, algorithm: str, base_seed: int, repeat: int) -> st
     True
     """
     text = json.dumps({"spec": spec_to_dict(spec), "algorithm": algorithm, "base_seed": int(base_seed),
-                       "repeat": int(repeat), "version": __version__}, sort_keys=True)
+                       "repeat": int(repeat), "version": __version__,
+                       "engine": engine_digest()}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:24] + ".tif"
 
 

@@ -182,3 +182,28 @@ def test_simulate_cli_scheduler_writes_the_same_beds(tmp_path, capsys):
         a = (tmp_path / "local" / f"bed_r{i}.tif").read_bytes()
         assert a == (tmp_path / "dask" / f"bed_r{i}.tif").read_bytes()
     assert "bulk voidage over 2 repeats" in capsys.readouterr().out
+
+
+def test_engine_digest_follows_every_module_of_the_engine(tmp_path):
+    """The digest of a copy of the engine's source is the installed engine's;
+    editing, adding or renaming any one module changes it."""
+    import shutil
+    from pathlib import Path
+
+    import simulate
+    from simulate._ensemble import _source_digest
+
+    src = Path(simulate.__file__).parent
+    copy = tmp_path / "simulate"
+    shutil.copytree(src, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    assert _source_digest(copy) == simulate.engine_digest()
+    seen = {simulate.engine_digest()}
+    kernel = copy / "_kernels.py"
+    kernel.write_text(kernel.read_text() + "\n# one more line\n")
+    seen.add(_source_digest(copy))
+    (copy / "_extra.py").write_text("X = 1\n")
+    seen.add(_source_digest(copy))
+    (copy / "_extra.py").rename(copy / "_other.py")
+    seen.add(_source_digest(copy))
+    assert len(seen) == 4 and all(len(d) == 16 for d in seen)
+

@@ -166,3 +166,13 @@ def test_cache_serves_packed_repeats_and_gives_the_same_report(tmp_path):
         assert a.n == 2 and a.bulk_mean == b.bulk_mean and a.bulk_sd == b.bulk_sd
         np.testing.assert_array_equal(a.radial_mean, b.radial_mean)
     assert first.plain[0].comparison.group("digicgp").n == 1
+
+
+def test_validation_cache_names_change_with_the_engine(monkeypatch):
+    from bedscan.workflows import validate
+    from simulate import load_spec, spec_path
+
+    spec = load_spec(spec_path("TA1"))
+    before = validate.cache_name(spec, "digicgp", 1, 0)
+    monkeypatch.setattr(validate, "engine_digest", lambda: "0123456789abcdef")
+    assert validate.cache_name(spec, "digicgp", 1, 0) != before
