@@ -278,6 +278,40 @@ def fit_circle(y: np.ndarray, x: np.ndarray, *, radius: float | None = None,
     return cy, cx, r
 
 
+def trimmed_circle_fit(y: np.ndarray, x: np.ndarray, *, radius: float | None = None,
+                       init: tuple[float, float, float] | None = None, rounds: int = 4,
+                       floor_px: float = 0.3, inlier_px: float | None = None
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """:func:`fit_circle` robust to stray edge points.
+
+    Fits, then ``rounds`` times keeps the points whose residual lies within
+    3 robust standard deviations (MAD, at least ``floor_px``) of the median
+    residual and refits; with ``inlier_px``, refits once more on the points
+    within ``inlier_px`` of the circle (when at least 8 are). Returns
+    ``(circle (cy, cx, r), residuals of every point, inlier mask)``, the mask
+    all true without ``inlier_px``; ``None`` when fewer than 8 points remain.
+    """
+    if y.size < 8:
+        return None
+    c = fit_circle(y, x, radius=radius, init=init)
+    for _ in range(rounds):
+        res = np.hypot(y - c[0], x - c[1]) - c[2]
+        mad = _MAD * float(np.median(np.abs(res - np.median(res))))
+        ok = np.abs(res - np.median(res)) <= max(3.0 * mad, floor_px)
+        if np.count_nonzero(ok) < 8:
+            return None
+        c = fit_circle(y[ok], x[ok], radius=radius, init=c)
+    res = np.hypot(y - c[0], x - c[1]) - c[2]
+    if inlier_px is None:
+        return c, res, np.ones(y.size, bool)
+    inl = np.abs(res) <= inlier_px
+    if np.count_nonzero(inl) >= 8:
+        c = fit_circle(y[inl], x[inl], radius=radius, init=c)
+        res = np.hypot(y - c[0], x - c[1]) - c[2]
+        inl = np.abs(res) <= inlier_px
+    return c, res, inl
+
+
 def _edge_points(image: np.ndarray, cy: float, cx: float, r: float, half_width: float,
                  n_angles: int, polarity: float | None, step: float = 0.25,
                  pick: str = "strongest", k_noise: float = 3.5, level: float | None = None
@@ -401,20 +435,11 @@ def refine_circle(image: np.ndarray, cy: float, cx: float, r: float, *, half_wid
         if np.count_nonzero(keep) < 8:
             return None
         py, px, pstrong = ys[keep], xs[keep], strong[keep]
-        c = fit_circle(py, px, radius=radius, init=None if radius is None else (cy, cx, radius))
-        for _ in range(4):
-            res = np.hypot(py - c[0], px - c[1]) - c[2]
-            mad = _MAD * float(np.median(np.abs(res - np.median(res))))
-            ok = np.abs(res - np.median(res)) <= max(3.0 * mad, 0.3)
-            if np.count_nonzero(ok) < 8:
-                return None
-            c = fit_circle(py[ok], px[ok], radius=radius, init=c)
-        res = np.hypot(py - c[0], px - c[1]) - c[2]
-        inl = np.abs(res) <= inlier_px
-        if np.count_nonzero(inl) >= 8:
-            c = fit_circle(py[inl], px[inl], radius=radius, init=c)
-            res = np.hypot(py - c[0], px - c[1]) - c[2]
-            inl = np.abs(res) <= inlier_px
+        found = trimmed_circle_fit(py, px, radius=radius, inlier_px=inlier_px,
+                                   init=None if radius is None else (cy, cx, radius))
+        if found is None:
+            return None
+        c, res, inl = found
         rms = float(np.sqrt(np.mean(res[inl] ** 2))) if np.any(inl) else float("inf")
         cy, cx, r = c
         fit = CircleFit(cy=float(cy), cx=float(cx), r=float(r), rms_px=rms,

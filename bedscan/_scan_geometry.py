@@ -205,9 +205,7 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
             if f is None or f.support < 0.6 or f.rms_px > 1.5:
                 if first_error is not None:
                     raise first_error
-                detail = ("the circle leaves the image" if f is None else
-                          f"only {100 * f.support:.0f}% of the circle has an edge, rms {f.rms_px:.2f} px")
-                raise ScanError(f"{label(k)}: no column wall found ({detail})")
+                raise _no_wall(label(k), f)
             fits.append(f)
             if progress is not None:
                 progress("wall", k + 1, n)
@@ -277,13 +275,18 @@ def _fit_sections(secs: Sections, cy: float, cx: float, r: float, inner: float, 
         if f is None or f.support < 0.45 or f.rms_px > 1.5:
             if not strict:
                 return None
-            detail = ("the circle leaves the image" if f is None else
-                      f"only {100 * f.support:.0f}% of the circle has an edge, rms {f.rms_px:.2f} px")
-            raise ScanError(f"{label(k)}: no column wall found ({detail})")
+            raise _no_wall(label(k), f)
         fits.append(f)
         if progress is not None:
             progress("wall", k + 1, n)
     return fits
+
+
+def _no_wall(where: str, fit: CircleFit | None) -> ScanError:
+    """The one-line refusal for a section whose wall fit failed or is too weak."""
+    detail = ("the circle leaves the image" if fit is None else
+              f"only {100 * fit.support:.0f}% of the circle has an edge, rms {fit.rms_px:.2f} px")
+    return ScanError(f"{where}: no column wall found ({detail})")
 
 
 def _still_band(secs: Sections, fits: list[CircleFit], s: float) -> tuple[float, float]:

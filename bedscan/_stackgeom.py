@@ -48,7 +48,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from scipy.signal import fftconvolve
 
-from ._geometry import CircleFit, fit_circle
+from ._geometry import CircleFit, trimmed_circle_fit
 
 __all__ = ["change_map", "packing_circle", "wall_steps", "band_roughness", "refine_edge_circle",
            "still_discs", "StillDisc",
@@ -58,7 +58,6 @@ __all__ = ["change_map", "packing_circle", "wall_steps", "band_roughness", "refi
 MIN_SECTIONS = 3
 """Fewest sections for the change map; fewer use the gradient Hough fallback."""
 
-_MAD = 1.4826
 
 
 def change_map(images: list[np.ndarray], *, shifts: np.ndarray | None = None, scale: int = 1,
@@ -227,17 +226,8 @@ def _ray_boundary(mask: np.ndarray, cy: float, cx: float, n_rays: int, beyond_ma
 
 
 def _robust_circle(y: np.ndarray, x: np.ndarray) -> tuple[float, float, float] | None:
-    if y.size < 8:
-        return None
-    c = fit_circle(y, x)
-    for _ in range(5):
-        res = np.hypot(y - c[0], x - c[1]) - c[2]
-        mad = _MAD * float(np.median(np.abs(res - np.median(res))))
-        ok = np.abs(res - np.median(res)) <= max(3.0 * mad, 1.0)
-        if np.count_nonzero(ok) < 8:
-            return None
-        c = fit_circle(y[ok], x[ok], init=c)
-    return c
+    found = trimmed_circle_fit(y, x, rounds=5, floor_px=1.0)
+    return None if found is None else found[0]
 
 
 def refine_edge_circle(image: np.ndarray, cy: float, cx: float, r: float, *, inner_px: float,
@@ -313,22 +303,11 @@ def refine_edge_circle(image: np.ndarray, cy: float, cx: float, r: float, *, inn
         sel = ang[inside]
         py, px = (cy + np.sin(sel) * rr)[found], (cx + np.cos(sel) * rr)[found]
         strength = a1[found]
-        if py.size < 8:
+        found = trimmed_circle_fit(py, px, radius=radius, inlier_px=inlier_px,
+                                   init=None if radius is None else (cy, cx, radius))
+        if found is None:
             return None
-        c = fit_circle(py, px, radius=radius, init=None if radius is None else (cy, cx, radius))
-        for _ in range(4):
-            res = np.hypot(py - c[0], px - c[1]) - c[2]
-            mad = _MAD * float(np.median(np.abs(res - np.median(res))))
-            ok = np.abs(res - np.median(res)) <= max(3.0 * mad, 0.3)
-            if np.count_nonzero(ok) < 8:
-                return None
-            c = fit_circle(py[ok], px[ok], radius=radius, init=c)
-        res = np.hypot(py - c[0], px - c[1]) - c[2]
-        inl = np.abs(res) <= inlier_px
-        if np.count_nonzero(inl) >= 8:
-            c = fit_circle(py[inl], px[inl], radius=radius, init=c)
-            res = np.hypot(py - c[0], px - c[1]) - c[2]
-            inl = np.abs(res) <= inlier_px
+        c, res, inl = found
         rms = float(np.sqrt(np.mean(res[inl] ** 2))) if np.any(inl) else float("inf")
         cy, cx, r = (float(v) for v in c)
         fit = CircleFit(cy=cy, cx=cx, r=r, rms_px=rms, support=float(np.count_nonzero(inl)) / n_in,
