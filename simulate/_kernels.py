@@ -22,7 +22,7 @@ Random numbers come from xoshiro256** generators whose four ``uint64``
 state words are arguments, so that a checkpoint holds the exact state: one
 stream for pouring, and one per pellet for its steps (so that a sweep can
 step pellets on several threads with a result independent of the thread
-count, see :func:`run_sweeps`). The digitiser is :mod:`simulate._digitise`,
+count, see :mod:`simulate._sweep`). The digitiser is :mod:`simulate._digitise`,
 the translation test :mod:`simulate._translate`, the bit-grid helpers
 :mod:`simulate._grid`.
 """
@@ -32,16 +32,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
-from numba.core import cgutils, types
-from numba.extending import intrinsic
+from numba import njit
 
 from ._digitise import (CENTRE_OFFSET, CYLINDER, SPHERE, TEMPLATE, _digitise,  # noqa: F401
                         digitise_rows, quat_matrix, rows_to_offsets)
 from ._friction import FREE, HELD, support_state
 from ._grid import (U1, XPAD, _DEBRUIJN, _DEBRUIJN_INDEX, _grid_get,  # noqa: F401
                     _shift, _word_split, body_free, body_xor)
-from ._jit import JIT_FLAGS, PARALLEL_FLAGS
+from ._jit import JIT_FLAGS
 from ._translate import _test_translate  # noqa: F401  (used here and by _tapping)
 
 # stats counters
@@ -61,26 +59,6 @@ STAT_NAMES = (
 P_H, P_REBOUND, P_ROT, P_THETA, P_THETA_CGP, P_K, P_NDIRS, P_ALGO, P_GUIDED = range(9)
 P_TAP_REBOUND, P_MAX_SWEEPS, P_K_REST, P_ROT_CGP, P_MU = 9, 10, 11, 12, 13
 N_PARAMS = 14
-
-
-@intrinsic
-def _borrow(typingctx, arr):
-    """The same array with no reference count (a null meminfo).
-
-    Numba increments and decrements the (atomic) reference count of every
-    array argument of every call it does not inline, and fails to prune
-    those pairs in the large kernels of the hot loop: that was about a
-    quarter of the packing time. A borrowed array is only passed down while
-    its owner holds a reference (the arguments of :func:`_cell_steps`, held
-    by :func:`run_sweeps`), and is never returned or stored.
-    """
-    if not isinstance(arr, types.Array):
-        return None
-
-    def codegen(context, builder, signature, args):
-        return builder.insert_value(args[0], cgutils.get_null_value(args[0].type.elements[0]), 0)
-
-    return arr(arr), codegen
 
 
 # ---------------------------------------------------------------- random numbers
@@ -192,7 +170,7 @@ def _try_rotate(grid, rows, rbox, anchor, quat, p, axx, axy, axz, angle,
     b0 = min(ob[2], sbox[2])
     b1 = max(ob[3], sbox[3])
     # branch-free: an unchanged row xors zero into words of this pellet's own
-    # rows, which no other thread touches (see run_sweeps)
+    # rows, which no other thread touches (see simulate._sweep)
     w, sh, sh2, two = _word_split(ax + XPAD)
     sh2m = sh2 & np.uint64(63)
     hm = ~np.uint64(0) if two else np.uint64(0)
@@ -362,168 +340,6 @@ def _update_hold(grid, rows, rbox, anchor, p, dz, dy, dx, moved, collected, mu, 
             held[p] = support_state(fv[0], fv[1], fv[2], fv[6], mu)
         else:
             refresh_hold(grid, rows, rbox, anchor, p, mu, held, fv)
-
-
-@njit(**JIT_FLAGS)
-def run_sweeps(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, held, active,
-               n_active, check_from, prng, stats, params, dirs, kind, sparams, template,
-               max_sweeps, mode, cell, ncz, ncy, serial):
-    """Run up to ``max_sweeps`` sweeps (one step per active particle each).
-
-    ``mode`` 0: settling, with the rebounding probability; stops early once
-    every active particle has gone ``K`` attempts without a new lowest
-    height (``zmin``), counting only ``active[check_from:]`` (the pellets
-    the criterion watches). ``mode`` 1: tapping, with the tapping rebounding
-    probability, exactly ``max_sweeps`` sweeps. ``mode`` 2: coming to rest,
-    no upward moves, stops once every active particle has gone ``K_rest``
-    attempts without a new lowest height. Returns ``(sweeps_done, settled)``.
-
-    A sweep moves pellets that are far enough apart at the same time, on as
-    many threads as ``numba.set_num_threads`` allows, with a result that does
-    not depend on the thread count (synchronous sublattice scheme): the
-    lattice is cut into cells of ``cell`` voxels (at least the box size
-    ``S`` plus one) in ``z`` and ``y``, ``ncz`` by ``ncy`` of them; each
-    active pellet belongs to the cell of its anchor at the start of the
-    sweep; the sweep runs four colour phases, ``(cz % 2, cy % 2)``, and in a
-    phase every cell of that colour steps its pellets, in their order in
-    ``active``, while the others wait. A pellet moves at most one voxel in
-    its step and touches only grid rows within one voxel of its box, so two
-    cells of one colour (two cells apart) never touch the same grid row (nor
-    word); every pellet draws from its own random stream (``prng[p]``), and
-    the counters are summed per cell. So each pellet's step sees the same
-    grid and the same random numbers whichever thread runs it and whatever
-    ran beside it. With ``serial`` the cells of a phase run one after the
-    other on the calling thread (the same steps; no threads started).
-    """
-    S = rows.shape[1]
-    n_cells = ncz * ncy
-    scratch = np.zeros((n_cells, S, S), np.uint64)
-    sbox = np.zeros((n_cells, 4), np.int64)
-    qnew = np.zeros((n_cells, 4))
-    fv = np.zeros((n_cells, 7))
-    cstats = np.zeros((n_cells, stats.shape[0]), np.int64)
-    cell_of = np.zeros(max(n_active, 1), np.int64)
-    order = np.zeros(max(n_active, 1), np.int64)
-    start = np.zeros(n_cells + 1, np.int64)
-    fill = np.zeros(n_cells, np.int64)
-    colour_cells = np.zeros((4, n_cells), np.int64)
-    n_colour = np.zeros(4, np.int64)
-    out = _sweep_phases(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque,
-                        held, active, n_active, check_from, prng, stats, params, dirs, kind, sparams,
-                        template, max_sweeps, mode, cell, ncy, n_cells, scratch, sbox, qnew,
-                        fv, cstats, cell_of, order, start, fill, colour_cells, n_colour, serial)
-    for c in range(n_cells):
-        for k in range(stats.shape[0]):
-            stats[k] += cstats[c, k]
-    return out
-
-
-@njit(**JIT_FLAGS)
-def _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, start, fill,
-               colour_cells, n_colour):
-    """Sort the active pellets by cell (stable: ``active`` order within a
-    cell) and list the occupied cells of each colour, most pellets first."""
-    for c in range(n_cells + 1):
-        start[c] = 0
-    for j in range(n_active):
-        p = active[j]
-        c = ((anchor[p, 0] + S) // cell) * ncy + (anchor[p, 1] + S) // cell
-        cell_of[j] = c
-        start[c + 1] += 1
-    for c in range(n_cells):
-        start[c + 1] += start[c]
-        fill[c] = start[c]
-    for j in range(n_active):
-        c = cell_of[j]
-        order[fill[c]] = active[j]
-        fill[c] += 1
-    for k in range(4):
-        n_colour[k] = 0
-    for c in range(n_cells):
-        load = start[c + 1] - start[c]
-        if load > 0:
-            # most pellets first (ties: cell order), so that the threads,
-            # taking cells one at a time, finish a phase together; the cells of
-            # a phase are independent, so their order does not change the bed
-            k = ((c // ncy) % 2) * 2 + (c % ncy) % 2
-            i = n_colour[k]
-            while i > 0 and start[colour_cells[k, i - 1] + 1] - start[colour_cells[k, i - 1]] < load:
-                colour_cells[k, i] = colour_cells[k, i - 1]
-                i -= 1
-            colour_cells[k, i] = c
-            n_colour[k] += 1
-
-
-@njit(**PARALLEL_FLAGS)
-def _sweep_phases(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, held,
-                  active, n_active, check_from, prng, stats, params, dirs, kind, sparams, template,
-                  max_sweeps, mode, cell, ncy, n_cells, scratch, sbox, qnew, fv, cstats,
-                  cell_of, order, start, fill, colour_cells, n_colour, serial):
-    """The sweeps of :func:`run_sweeps`: four colour phases each, the cells of
-    a phase run in parallel (``prange``)."""
-    S = rows.shape[1]
-    K = int(params[P_K]) if mode == 0 else int(params[P_K_REST])
-    if mode == 0:
-        rebound = params[P_REBOUND]
-    elif mode == 1:
-        rebound = params[P_TAP_REBOUND]
-    else:
-        rebound = 0.0
-    done = 0
-    settled = False
-    while done < max_sweeps:
-        _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, start, fill,
-                   colour_cells, n_colour)
-        for k in range(4):
-            if serial or n_colour[k] < 2:
-                # the same steps in the same order, without starting threads
-                for i in range(n_colour[k]):
-                    _cell_steps(colour_cells[k, i], start, order, grid, rows, rbox, anchor,
-                                quat, zmin, count, guide, force, torque, held, prng, cstats, params,
-                                dirs, kind, sparams, template, scratch, sbox, qnew, fv, rebound)
-                continue
-            for i in prange(n_colour[k]):
-                _cell_steps(colour_cells[k, i], start, order, grid, rows, rbox, anchor, quat,
-                            zmin, count, guide, force, torque, held, prng, cstats, params, dirs, kind,
-                            sparams, template, scratch, sbox, qnew, fv, rebound)
-        done += 1
-        stats[ST_SWEEPS] += 1
-        if mode != 1:
-            settled = True
-            for j in range(check_from, n_active):
-                if count[active[j]] < K:
-                    settled = False
-                    break
-            if settled:
-                break
-    return done, settled
-
-
-@njit(**JIT_FLAGS)
-def _cell_steps(c, start, order, grid, rows, rbox, anchor, quat, zmin, count, guide, force,
-                torque, held, prng, cstats, params, dirs, kind, sparams, template, scratch, sbox, qnew,
-                fv, rebound):
-    """One step of every pellet of cell ``c``, on borrowed arrays (see
-    :func:`_borrow`): every array here is held by :func:`run_sweeps`."""
-    grid, rows, rbox, anchor, quat = (_borrow(grid), _borrow(rows), _borrow(rbox),
-                                      _borrow(anchor), _borrow(quat))
-    zmin, count, guide, force, torque = (_borrow(zmin), _borrow(count), _borrow(guide),
-                                         _borrow(force), _borrow(torque))
-    start, order, prng, cstats = _borrow(start), _borrow(order), _borrow(prng), _borrow(cstats)
-    held = _borrow(held)
-    params, dirs, sparams, template = (_borrow(params), _borrow(dirs), _borrow(sparams),
-                                       _borrow(template))
-    scratch, sbox, qnew, fv = _borrow(scratch), _borrow(sbox), _borrow(qnew), _borrow(fv)
-    st, sc, sb, qn, f = cstats[c], scratch[c], sbox[c], qnew[c], fv[c]
-    for j in range(start[c], start[c + 1]):
-        p = order[j]
-        moves = _attempt(p, grid, rows, rbox, anchor, quat, guide, force, torque, held, rebound,
-                         params, dirs, kind, sparams, template, sc, sb, qn, f, prng[p], st)
-        if anchor[p, 0] < zmin[p]:
-            zmin[p] = anchor[p, 0]
-            count[p] = 0
-        else:
-            count[p] += moves
 
 
 @njit(**JIT_FLAGS)

@@ -16,11 +16,11 @@ import logging
 import math
 import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-import numba
 import numpy as np
 import pandas as pd
 
@@ -28,6 +28,8 @@ from compare import INSERT, OUTSIDE, SOLID, Bed, BedscanError, __version__, atom
 
 from . import _kernels as K
 from . import _tapping
+from ._sweep import new_sweep_state, sweep_worker
+from ._sync import SPINS, SPINS_OVERSUBSCRIBED, abort, new_barrier
 from ._shapes import box_size
 from ._spec import ALGORITHMS, BedSpec, SpecError, spec_to_dict
 
@@ -80,6 +82,15 @@ def _directions() -> np.ndarray:
     rest = [(dz, dy, dx) for dz in (-1, 0, 1) for dy in (-1, 0, 1) for dx in (-1, 0, 1)
             if abs(dz) + abs(dy) + abs(dx) > 1]
     return np.array(axis + rest, np.int64)
+
+
+def _per_pellet(n: int, columns: int, dtype: type) -> np.ndarray:
+    """Zeros for ``n`` pellets, ``columns`` values each (0: one value, a 1-d
+    array), one 64-byte cache line per pellet: the threads of a sweep step
+    pellets whose state would otherwise share lines (false sharing cost a
+    third of the speed-up of two threads)."""
+    block = np.zeros((n, 64 // np.dtype(dtype).itemsize), dtype)
+    return block[:, 0] if columns == 0 else block[:, :columns]
 
 
 class _Run:
@@ -141,29 +152,31 @@ class _Run:
         self.taps = spec.tap.taps if spec.pour.protocol == "handful-tapped" else 0
         self.params = p
         self.dirs = _directions()
-        # cells of the sweep's colour phases (see simulate._kernels.run_sweeps)
+        # cells of the sweep's colour phases (see simulate._sweep)
         self.cell = S + 1
         self.ncz = (self.NZ + 2 * S) // self.cell + 1
         self.ncy = (self.NY + 2 * S) // self.cell + 1
         self.threads = 1
+        self._sweep_state: dict[str, np.ndarray] | None = None
+        self._pool: ThreadPoolExecutor | None = None
         self.sparams = self.shape.params()
         self.template = self.shape.template()
         N = self.n_max
         self.st: dict[str, np.ndarray] = {
             "grid": np.ascontiguousarray(np.broadcast_to(row_words, (self.NZ, n, W))),
             "rows": np.zeros((N, S, S), np.uint64),
-            "rbox": np.zeros((N, 4), np.int64),
-            "anchor": np.zeros((N, 3), np.int64),
-            "quat": np.zeros((N, 4), np.float64),
-            "zmin": np.zeros(N, np.int64),
-            "count": np.zeros(N, np.int64),
-            "guide": np.zeros(N, np.int64),
-            "force": np.zeros((N, 3), np.float64),
-            "torque": np.zeros((N, 3), np.float64),
-            "held": np.zeros(N, np.int64),
+            "rbox": _per_pellet(N, 4, np.int64),
+            "anchor": _per_pellet(N, 3, np.int64),
+            "quat": _per_pellet(N, 4, np.float64),
+            "zmin": _per_pellet(N, 0, np.int64),
+            "count": _per_pellet(N, 0, np.int64),
+            "guide": _per_pellet(N, 0, np.int64),
+            "force": _per_pellet(N, 3, np.float64),
+            "torque": _per_pellet(N, 3, np.float64),
+            "held": _per_pellet(N, 0, np.int64),
             "active": np.zeros(N, np.int64),
             "rng": np.array(seed_words, np.uint64),
-            "prng": np.zeros((N, 4), np.uint64),
+            "prng": _per_pellet(N, 4, np.uint64),
             "stats": np.zeros(K.N_STATS, np.int64),
             "ctrl": np.zeros(8, np.int64),
         }
@@ -231,20 +244,51 @@ class _Run:
         st["guide"][act] = 0
 
     def sweep(self, mode: int, max_sweeps: int) -> tuple[int, bool]:
+        """Up to ``max_sweeps`` sweeps of the active pellets (see
+        :func:`simulate._sweep.sweep_worker`), on ``self.threads`` threads."""
         st = self.st
-        numba.set_num_threads(self.threads)
-        # the threads take the cells of a phase one at a time, largest first
-        # (simulate._kernels._bin_cells): a phase ends when its last cell does
-        chunk = numba.set_parallel_chunksize(1)
-        try:
-            return K.run_sweeps(
-                st["grid"], st["rows"], st["rbox"], st["anchor"], st["quat"], st["zmin"],
-                st["count"], st["guide"], st["force"], st["torque"], st["held"], st["active"],
-                int(st["ctrl"][_C_NACTIVE]), int(st["ctrl"][_C_CHECK]), st["prng"], st["stats"],
-                self.params, self.dirs, self.shape.kind, self.sparams, self.template,
-                max_sweeps, mode, self.cell, self.ncz, self.ncy, self.threads == 1)
-        finally:
-            numba.set_parallel_chunksize(chunk)
+        T = self.threads
+        if self._sweep_state is None or self._sweep_state["result"].shape[0] != T:
+            self._sweep_state = new_sweep_state(self.ncz * self.ncy, self.S, self.n_max,
+                                                K.N_STATS, T)
+        ss = self._sweep_state
+        bar = new_barrier()
+        spins = SPINS if T <= available_cores() else SPINS_OVERSUBSCRIBED
+        common = (bar, spins, st["grid"], st["rows"], st["rbox"], st["anchor"], st["quat"], st["zmin"],
+                  st["count"], st["guide"], st["force"], st["torque"], st["held"], st["active"],
+                  int(st["ctrl"][_C_NACTIVE]), int(st["ctrl"][_C_CHECK]), st["prng"],
+                  self.params, self.dirs, self.shape.kind, self.sparams, self.template,
+                  max_sweeps, mode, self.cell, self.ncy, ss["scratch"], ss["sbox"], ss["qnew"],
+                  ss["fv"], ss["cstats"], ss["cell_of"], ss["order"], ss["start"], ss["fill"],
+                  ss["n_colour"], ss["bin_cells"], ss["bin_fill"],
+                  ss["claim"], ss["result"])
+        ss["cstats"][:] = 0
+        if T == 1:
+            sweep_worker(0, 1, *common)
+        else:
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(max_workers=T - 1,
+                                                thread_name_prefix="simulate-sweep")
+            helpers = [self._pool.submit(sweep_worker, t, T, *common) for t in range(1, T)]
+            for f in helpers:   # a thread that fails lets the others go
+                f.add_done_callback(lambda f: abort(bar) if f.exception() is not None else None)
+            try:
+                sweep_worker(0, T, *common)
+            except BaseException:
+                abort(bar)
+                raise
+            finally:
+                for f in helpers:
+                    f.result()
+        done, settled = (int(v) for v in ss["result"][0])
+        st["stats"] += ss["cstats"].sum(axis=0)
+        return done, bool(settled)
+
+    def close(self) -> None:
+        """Stop the sweep's helper threads (if any were started)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
 
     def step(self) -> None:
         """Advance the state machine by one kernel call (or one pour)."""
@@ -445,6 +489,9 @@ def available_cores() -> int:
 
 _THREAD_LIMIT: list[int] = []
 
+MAX_THREADS = 256
+"""The most threads :func:`pack` starts for one bed."""
+
 
 def limit_threads(n: int) -> None:
     """Let :func:`default_threads` give this process at most ``n`` threads
@@ -454,15 +501,14 @@ def limit_threads(n: int) -> None:
 
 def default_threads(spec: BedSpec) -> int:
     """Threads :func:`pack` uses by default for ``spec``: the cores this
-    process may use (:func:`available_cores`, at most numba's thread pool,
-    ``NUMBA_NUM_THREADS``, and in a worker of a process pool its share, see
-    :func:`limit_threads`), at most the cells of one colour across the column
-    (more threads than that would wait)."""
+    process may use (:func:`available_cores`, and in a worker of a process
+    pool its share, see :func:`limit_threads`), at most the cells of one
+    colour across the column (more threads than that would wait)."""
     S = box_size(spec.particle.make(), spec.voxel_mm)
     across = int(math.ceil(spec.column.diameter_mm / spec.voxel_mm)) + 2
     usable = max(1, (across // (S + 1) + 1) // 2)
     cap = _THREAD_LIMIT[0] if _THREAD_LIMIT else available_cores()
-    return max(1, min(cap, available_cores(), numba.config.NUMBA_NUM_THREADS, usable))
+    return max(1, min(cap, available_cores(), usable))
 
 
 def _check_threads(threads: Any, run: "_Run") -> int:
@@ -470,10 +516,8 @@ def _check_threads(threads: Any, run: "_Run") -> int:
         return default_threads(run.spec)
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
         raise SpecError(f"pack: threads = {threads!r}: expected a positive integer")
-    limit = numba.config.NUMBA_NUM_THREADS
-    if threads > limit:
-        raise SpecError(f"pack: threads = {threads}: more than numba's thread pool ({limit}; "
-                        f"set NUMBA_NUM_THREADS before starting Python to raise it)")
+    if threads > MAX_THREADS:
+        raise SpecError(f"pack: threads = {threads}: at most {MAX_THREADS}")
     return int(threads)
 
 
@@ -561,7 +605,9 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
         runs four colour phases; in a phase the cells of one colour, two
         cells apart, step their pellets in parallel, each pellet drawing from
         its own random stream (a synchronous sublattice scheme; see
-        :func:`simulate._kernels.run_sweeps`). Repeats of an ensemble run on
+        :mod:`simulate._sweep`). The threads are Python threads running the
+        compiled kernels without the GIL, meeting at a spinning barrier after
+        each phase; at most :data:`MAX_THREADS`. Repeats of an ensemble run on
         processes (:func:`run_ensemble`), each with ``threads`` threads, so
         ``jobs * threads`` should not exceed the cores.
     memory_check : bool
@@ -621,13 +667,16 @@ def pack(spec: BedSpec, algorithm: str | None = None, rng: Any = None, *,
         log.info("resumed %s from %s at batch %d", spec.name, ck, run.st["ctrl"][_C_BATCH])
     t0 = time.monotonic()
     last = t0
-    while run.st["ctrl"][_C_STAGE] != _DONE:
-        run.step()
-        if progress is not None:
-            progress(run.progress(t0))
-        if ck is not None and time.monotonic() - last >= every:
-            run.save(ck, meta)
-            last = time.monotonic()
+    try:
+        while run.st["ctrl"][_C_STAGE] != _DONE:
+            run.step()
+            if progress is not None:
+                progress(run.progress(t0))
+            if ck is not None and time.monotonic() - last >= every:
+                run.save(ck, meta)
+                last = time.monotonic()
+    finally:
+        run.close()
     bed = run.to_bed(seed, words)
     if ck is not None and ck.exists():
         ck.unlink()

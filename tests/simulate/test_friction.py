@@ -11,6 +11,7 @@ import pytest
 from simulate import SpecError, pack, spec_from_dict
 from simulate import _friction as F
 from simulate import _kernels as K
+from simulate._sweep import run_sweeps
 from simulate import _tapping as T
 from simulate._shapes import Sphere, box_size
 
@@ -101,10 +102,10 @@ def _walk(grid, shape, rows, rbox, anchor, mu, algorithm, sweeps=1500, seed=7):
     S = rows.shape[1]
     cell = S + 1                                        # the sweep's cells, as pack makes them
     ncz, ncy = (grid.shape[0] + 2 * S) // cell + 1, (grid.shape[1] + 2 * S) // cell + 1
-    K.run_sweeps(grid, rows, rbox, anchor, quat, anchor[:, 0].copy(), one.copy(), one.copy(),
-                 np.zeros((1, 3)), np.zeros((1, 3)), one.copy(), one.copy(), 1, 0, prng, stats,
-                 p, _directions(), shape.kind, shape.params(), shape.template(), sweeps, 0,
-                 cell, ncz, ncy, True)
+    run_sweeps(grid, rows, rbox, anchor, quat, anchor[:, 0].copy(), one.copy(), one.copy(),
+               np.zeros((1, 3)), np.zeros((1, 3)), one.copy(), one.copy(), 1, 0, prng, stats,
+               p, _directions(), shape.kind, shape.params(), shape.template(), sweeps, 0,
+               cell, ncz, ncy)
     return stats
 
 

@@ -16,12 +16,11 @@ BED = {"name": "threads", "column": {"diameter_mm": 40.0, "fill_height_mm": 8.0}
 
 CHILD = r"""
 import hashlib, json, sys, tempfile, os
-import numba
 from compare import write_bed
 from simulate import pack, spec_from_dict
 from simulate._shapes import box_size
 spec = spec_from_dict(json.loads(sys.argv[1]), "threads.toml")
-out = {"pool": numba.config.NUMBA_NUM_THREADS, "beds": {}}
+out = {"beds": {}}
 with tempfile.TemporaryDirectory() as tmp:
     for algo in ("digipac", "digicgp"):
         for t in (1, 2, 4, 8):
@@ -51,11 +50,9 @@ print(json.dumps(out))
 def test_same_bytes_with_1_2_4_8_threads():
     """DigiPac and DigiCGP on 1, 2, 4 and 8 threads (and DigiCGP with friction
     and tapping on 1, 2 and 8): one file, byte for byte."""
-    env = dict(os.environ, NUMBA_NUM_THREADS="8")
-    res = subprocess.run([sys.executable, "-c", CHILD, json.dumps(BED)], env=env,
+    res = subprocess.run([sys.executable, "-c", CHILD, json.dumps(BED)],
                          capture_output=True, text=True, check=True, timeout=600)
     out = json.loads(res.stdout.strip().splitlines()[-1])
-    assert out["pool"] == 8
     for algo in ("digipac", "digicgp"):
         assert out[algo + " y_cells"] >= 4
         hashes = {out["beds"][f"{algo} {t}"] for t in (1, 2, 4, 8)}
@@ -69,6 +66,6 @@ def test_thread_count_is_checked():
     for bad in (0, -1, 2.0, True):
         with pytest.raises(SpecError, match="threads"):
             pack(spec, rng=1, threads=bad)
-    with pytest.raises(SpecError, match="thread pool"):
+    with pytest.raises(SpecError, match="at most 256"):
         pack(spec, rng=1, threads=10_000)
     assert 1 <= default_threads(spec) <= (os.cpu_count() or 1)
