@@ -260,8 +260,8 @@ class _Run:
                   self.params, self.dirs, self.shape.kind, self.sparams, self.template,
                   max_sweeps, mode, self.cell, self.ncy, ss["scratch"], ss["sbox"], ss["qnew"],
                   ss["fv"], ss["cstats"], ss["cell_of"], ss["order"], ss["start"], ss["fill"],
-                  ss["n_colour"], ss["bin_cells"], ss["bin_fill"],
-                  ss["claim"], ss["result"])
+                  ss["owner"], ss["npred"], ss["queue"], ss["qhead"], ss["qtail"],
+                  ss["progress"], ss["result"])
         ss["cstats"][:] = 0
         if T == 1:
             sweep_worker(0, 1, *common)

@@ -14,18 +14,24 @@ pellet draws from its own random stream (``prng[p]``), and the counters are
 summed per cell. So each pellet's step sees the same grid and the same
 random numbers whichever thread runs it and whatever ran beside it.
 
-Threads: before each sweep, thread 0 cuts each colour's occupied cells, in
-y-major order, into one run per thread of nearly equal pellet counts (a slab
-of the column per thread, so that a thread keeps its pellets' rows and grid
-lines in its own core's cache from phase to phase); in a phase each thread
-steps the cells of its run, then takes what is left of the others' (one
-atomic counter per run: each cell is taken by exactly one thread). Which
-thread steps a cell never changes the bed. The threads are Python threads
-started once per call (:class:`simulate._pack` keeps a pool; the kernels
-release the GIL) and meet at a spinning barrier (:mod:`simulate._sync`)
-after each phase: a phase is a few tens of microseconds of work, and a
-parallel region started per phase (numba's ``prange``, tried first) cost
-as much as the work and made two threads slower than one.
+Threads: the four phases need not run in lock step. Two cells interact
+only if they are neighbours (the eight around a cell in ``z`` and ``y``),
+so the bed is the same as long as every occupied cell steps after its
+occupied neighbours of earlier phases and before those of later phases.
+Before each sweep thread 0 sorts the pellets into cells, gives each
+occupied cell to a thread (the cells in y-major order cut into one run per
+thread of nearly equal pellet counts: a slab of the column that stays with
+its thread, and in its core's cache, from sweep to sweep), counts for each
+cell its occupied neighbours of earlier phases and queues those with none.
+The threads then step ready cells, their own first, then the others'; a
+stepped cell makes ready each neighbour of a later phase it was the last to
+wait for. Which thread steps a cell, and when, never changes the bed. The
+threads are Python threads started once per call (:mod:`simulate._pack`
+keeps a pool; the kernels release the GIL) and meet at a barrier
+(:mod:`simulate._sync`) only between sweeps: a phase is a few tens of
+microseconds of work, and a parallel region started per phase (numba's
+``prange``, tried first) cost as much as the work and made two threads
+slower than one.
 """
 
 from __future__ import annotations
@@ -37,7 +43,8 @@ from numba.extending import intrinsic
 
 from ._jit import JIT_FLAGS
 from ._kernels import P_K, P_K_REST, P_REBOUND, P_TAP_REBOUND, ST_SWEEPS, _attempt
-from ._sync import atomic_add, barrier, new_barrier
+from ._sync import (ABORT_WORD, atomic_add, atomic_cas, atomic_load, atomic_store, barrier,
+                    new_barrier, pause, yield_core)
 
 __all__ = ["new_sweep_state", "run_sweeps", "sweep_worker"]
 
@@ -67,8 +74,8 @@ def _borrow(typingctx, arr):
 def new_sweep_state(n_cells: int, S: int, n_max: int, n_stats: int,
                     threads: int) -> dict[str, np.ndarray]:
     """Scratch arrays for :func:`sweep_worker`, shared by its threads: per
-    cell (a cell's are used only by the thread that runs it), per pellet
-    slot, and the bins of ``threads`` threads."""
+    cell (a cell's are used only by the thread that steps it), per pellet
+    slot, and the ready queues of ``threads`` threads."""
     return {
         "scratch": np.zeros((n_cells, S, S), np.uint64),
         "sbox": np.zeros((n_cells, 4), np.int64),
@@ -79,24 +86,33 @@ def new_sweep_state(n_cells: int, S: int, n_max: int, n_stats: int,
         "order": np.zeros(max(n_max, 1), np.int64),
         "start": np.zeros(n_cells + 1, np.int64),
         "fill": np.zeros(n_cells, np.int64),
-        "n_colour": np.zeros(4, np.int64),
-        "bin_cells": np.zeros((4, threads, n_cells), np.int64),
-        "bin_fill": np.zeros((4, threads), np.int64),
-        # the next cell of each bin to be taken, one counter per cache line
-        "claim": np.zeros(4 * threads * 8, np.int64),
+        "owner": np.zeros(n_cells, np.int64),
+        # per cell: the occupied neighbours of earlier phases not yet stepped
+        "npred": np.zeros(n_cells, np.int64),
+        # per thread: the cells ready to step (cell + 1; 0 = not yet written),
+        # and the queue's head and tail, one counter per cache line
+        "queue": np.zeros((threads, n_cells), np.int64),
+        "qhead": np.zeros(threads * 8, np.int64),
+        "qtail": np.zeros(threads * 8, np.int64),
+        # the occupied cells (word 0) and those stepped (word 8)
+        "progress": np.zeros(16, np.int64),
         "result": np.zeros((threads, 2), np.int64),
     }
 
 
 @njit(**JIT_FLAGS)
+def _colour(c, ncy):
+    return ((c // ncy) % 2) * 2 + (c % ncy) % 2
+
+
+@njit(**JIT_FLAGS)
 def _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, start, fill,
-               n_colour, bin_cells, bin_fill, claim):
+               owner, npred, queue, qhead, qtail, progress):
     """Sort the active pellets by cell (stable: ``active`` order within a
-    cell), count the occupied cells of each colour, and cut each colour's
-    cells, in y-major order, into the runs of the
-    ``bin_cells.shape[1]`` threads (see the module's docstring), resetting
-    their counters ``claim``. The cells of a phase are independent, so
-    neither order nor run changes the bed."""
+    cell); give each occupied cell to a thread (``owner``: the cells in
+    y-major order cut into one run per thread of nearly equal pellet
+    counts); count for each its occupied neighbours of earlier phases
+    (``npred``) and queue, on their owners' queues, the cells with none."""
     for c in range(n_cells + 1):
         start[c] = 0
     for j in range(n_active):
@@ -111,49 +127,79 @@ def _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, 
         c = cell_of[j]
         order[fill[c]] = active[j]
         fill[c] += 1
-    # the runs: each colour's cells in y-major order (cy, then cz), cut into
-    # runs of nearly equal pellet counts
-    nb = bin_cells.shape[1]
+    T = queue.shape[0]
     ncz = n_cells // ncy
-    for k in range(4):
-        n_colour[k] = 0
-        total = 0
-        for cy in range(k % 2, ncy, 2):
-            for cz in range(k // 2, ncz, 2):
-                load = start[cz * ncy + cy + 1] - start[cz * ncy + cy]
-                if load > 0:
-                    n_colour[k] += 1
-                    total += load
-        for b in range(nb):
-            bin_fill[k, b] = 0
-        b = 0
-        acc = 0
-        for cy in range(k % 2, ncy, 2):
-            for cz in range(k // 2, ncz, 2):
-                c = cz * ncy + cy
-                load = start[c + 1] - start[c]
-                if load == 0:
+    acc = 0
+    b = 0
+    occupied = 0
+    for cy in range(ncy):
+        for cz in range(ncz):
+            c = cz * ncy + cy
+            load = start[c + 1] - start[c]
+            if load == 0:
+                continue
+            occupied += 1
+            # on to the next thread once this cell's middle passes its share
+            while b < T - 1 and 2 * (acc + load) * T > (2 * b + 2) * n_active + load * T:
+                b += 1
+            owner[c] = b
+            acc += load
+    for b in range(T):
+        for i in range(qtail[b * 8]):     # last sweep's entries: not written yet
+            queue[b, i] = 0
+        qhead[b * 8] = 0
+        qtail[b * 8] = 0
+    for c in range(n_cells):
+        if start[c + 1] == start[c]:
+            continue
+        cz, cy = c // ncy, c % ncy
+        k = _colour(c, ncy)
+        n = 0
+        for dz in range(-1, 2):
+            for dy in range(-1, 2):
+                z, y = cz + dz, cy + dy
+                if (dz == 0 and dy == 0) or z < 0 or z >= ncz or y < 0 or y >= ncy:
                     continue
-                # move on to the next bin once this one holds its share, or
-                # when this cell would take it further past its share than short of it
-                while b < nb - 1 and 2 * (acc + load) * nb > (2 * b + 2) * total + load * nb:
-                    b += 1
-                bin_cells[k, b, bin_fill[k, b]] = c
-                bin_fill[k, b] += 1
-                acc += load
-        for b in range(nb):
-            claim[(k * nb + b) * 8] = 0
+                d = z * ncy + y
+                if start[d + 1] > start[d] and _colour(d, ncy) < k:
+                    n += 1
+        npred[c] = n
+        if n == 0:
+            b = owner[c]
+            queue[b, qtail[b * 8]] = c + 1
+            qtail[b * 8] += 1
+    progress[0] = occupied
+    progress[8] = 0
+
+
+@njit(**JIT_FLAGS)
+def _pop(queue, qhead, qtail, b):
+    """The next ready cell of thread ``b``'s queue, or -1 if there is none now."""
+    while True:
+        h = atomic_load(qhead, b * 8)
+        if h >= atomic_load(qtail, b * 8):
+            return -1
+        v = atomic_load(queue[b], h)
+        if v == 0:      # queued but not yet written
+            return -1
+        if atomic_cas(qhead, b * 8, h, h + 1):
+            return v - 1
+
+
+@njit(**JIT_FLAGS)
+def _push(queue, qtail, b, c):
+    i = atomic_add(qtail, b * 8, 1)
+    atomic_store(queue[b], i, c + 1)
 
 
 @njit(**JIT_FLAGS)
 def sweep_worker(t, threads, bar, spins, grid, rows, rbox, anchor, quat, zmin, count, guide, force,
-                 torque, held, active, n_active, check_from, prng, params, dirs, kind, sparams, template,
-                 max_sweeps, mode, cell, ncy, scratch, sbox, qnew, fv, cstats, cell_of, order,
-                 start, fill, n_colour, bin_cells, bin_fill, claim, result):
+                 torque, held, active, n_active, check_from, prng, params, dirs, kind, sparams,
+                 template, max_sweeps, mode, cell, ncy, scratch, sbox, qnew, fv, cstats, cell_of,
+                 order, start, fill, owner, npred, queue, qhead, qtail, progress, result):
     """Thread ``t`` of ``threads`` (all calling this at once on the same
     arrays, meeting at ``bar``, see :func:`simulate._sync.barrier` for
-    ``spins``): up to ``max_sweeps`` sweeps, one step per
-    active pellet each.
+    ``spins``): up to ``max_sweeps`` sweeps, one step per active pellet each.
 
     ``mode`` 0: settling, with the rebounding probability; stops early once
     every active particle has gone ``K`` attempts without a new lowest
@@ -162,13 +208,16 @@ def sweep_worker(t, threads, bar, spins, grid, rows, rbox, anchor, quat, zmin, c
     probability, exactly ``max_sweeps`` sweeps. ``mode`` 2: coming to rest,
     no upward moves, stops once every active particle has gone ``K_rest``
     attempts without a new lowest height. Thread 0 sorts the pellets into
-    cells and bins before each sweep; every thread then steps the cells of
-    its bin in each phase. Counters are added to ``cstats`` (per cell).
-    ``result[t]`` gets ``(sweeps_done, settled)``, or ``(-1, 0)`` if the
-    barrier was aborted.
+    cells before each sweep (:func:`_bin_cells`); then every thread steps
+    ready cells, its own first, until every occupied cell is stepped; a
+    stepped cell makes ready its neighbours of later phases whose earlier
+    neighbours are all stepped. Counters are added to ``cstats`` (per
+    cell). ``result[t]`` gets ``(sweeps_done, settled)``, or ``(-1, 0)`` if
+    the barrier was aborted.
     """
     S = rows.shape[1]
     n_cells = start.shape[0] - 1
+    ncz = n_cells // ncy
     K = int(params[P_K]) if mode == 0 else int(params[P_K_REST])
     if mode == 0:
         rebound = params[P_REBOUND]
@@ -178,39 +227,54 @@ def sweep_worker(t, threads, bar, spins, grid, rows, rbox, anchor, quat, zmin, c
         rebound = 0.0
     done = 0
     settled = False
-    occupied = np.zeros(4, np.bool_)
     while done < max_sweeps:
         if t == 0:
             _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, start,
-                       fill, n_colour, bin_cells, bin_fill, claim)
+                       fill, owner, npred, queue, qhead, qtail, progress)
         if not barrier(bar, threads, spins):
             result[t, 0], result[t, 1] = -1, 0
             return
-        # this thread's copy: thread 0 rewrites n_colour for the next sweep as
-        # soon as it has passed this sweep's last barrier
-        for k in range(4):
-            occupied[k] = n_colour[k] > 0
-        for k in range(4):
-            if not occupied[k]:
-                continue
-            # the cells of this thread's bin, then what is left of the others'
-            # (nearest bins first), each cell taken by exactly one thread
+        occupied = progress[0]
+        idle = 0
+        while atomic_load(progress, 8) < occupied:
+            # a ready cell: this thread's own first, then the nearest others'
+            c = -1
             for d in range(2 * threads - 1):
                 b = t + (d + 1) // 2 if d % 2 == 0 else t - (d + 1) // 2
-                if b < 0 or b >= threads:
-                    continue
-                j = (k * threads + b) * 8
-                while True:
-                    i = atomic_add(claim, j, 1)
-                    if i >= bin_fill[k, b]:
+                if 0 <= b < threads:
+                    c = _pop(queue, qhead, qtail, b)
+                    if c >= 0:
                         break
-                    _cell_steps(bin_cells[k, b, i], start, order, grid, rows, rbox, anchor,
-                                quat, zmin, count, guide, force, torque, held, prng, cstats,
-                                params, dirs, kind, sparams, template, scratch, sbox, qnew, fv,
-                                rebound)
-            if not barrier(bar, threads, spins):
-                result[t, 0], result[t, 1] = -1, 0
-                return
+            if c < 0:
+                if atomic_load(bar, ABORT_WORD) != 0:
+                    result[t, 0], result[t, 1] = -1, 0
+                    return
+                idle += 1
+                if idle < spins:
+                    pause()
+                else:
+                    yield_core()
+                continue
+            idle = 0
+            _cell_steps(c, start, order, grid, rows, rbox, anchor, quat, zmin, count, guide,
+                        force, torque, held, prng, cstats, params, dirs, kind, sparams, template,
+                        scratch, sbox, qnew, fv, rebound)
+            # the neighbours of later phases this cell was the last to wait for
+            k = _colour(c, ncy)
+            cz, cy = c // ncy, c % ncy
+            for dz in range(-1, 2):
+                for dy in range(-1, 2):
+                    z, y = cz + dz, cy + dy
+                    if (dz == 0 and dy == 0) or z < 0 or z >= ncz or y < 0 or y >= ncy:
+                        continue
+                    e = z * ncy + y
+                    if start[e + 1] > start[e] and _colour(e, ncy) > k:
+                        if atomic_add(npred, e, -1) == 1:
+                            _push(queue, qtail, owner[e], e)
+            atomic_add(progress, 8, 1)
+        if not barrier(bar, threads, spins):
+            result[t, 0], result[t, 1] = -1, 0
+            return
         done += 1
         if t == 0:
             cstats[0, ST_SWEEPS] += 1
@@ -263,7 +327,7 @@ def run_sweeps(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque
                  force, torque, held, active, n_active, check_from, prng, params, dirs, kind,
                  sparams, template, max_sweeps, mode, cell, ncy, ss["scratch"], ss["sbox"],
                  ss["qnew"], ss["fv"], ss["cstats"], ss["cell_of"], ss["order"], ss["start"],
-                 ss["fill"], ss["n_colour"], ss["bin_cells"], ss["bin_fill"],
-                 ss["claim"], ss["result"])
+                 ss["fill"], ss["owner"], ss["npred"], ss["queue"], ss["qhead"], ss["qtail"],
+                 ss["progress"], ss["result"])
     stats += ss["cstats"].sum(axis=0)
     return int(ss["result"][0, 0]), bool(ss["result"][0, 1])

@@ -27,12 +27,14 @@ from numba.extending import intrinsic
 
 from ._jit import JIT_FLAGS
 
-__all__ = ["BARRIER_WORDS", "SPINS", "SPINS_OVERSUBSCRIBED", "abort", "atomic_add", "atomic_load",
-           "barrier", "new_barrier"]
+__all__ = ["ABORT_WORD", "BARRIER_WORDS", "SPINS", "SPINS_OVERSUBSCRIBED", "abort", "atomic_add",
+           "atomic_cas", "atomic_load", "atomic_store", "barrier", "new_barrier", "pause", "yield_core"]
 
 # word offsets in the barrier array, each on its own 64-byte cache line;
 # the sleepers' count; a timespec (seconds, nanoseconds) for the futex wait
 _COUNT, _GENERATION, _ABORT, _SLEEPERS, _TIMESPEC = 0, 8, 16, 24, 32
+ABORT_WORD = _ABORT
+"""The word of a barrier array that is non-zero once it is aborted."""
 BARRIER_WORDS = 40
 """Length of the ``int64`` array that holds one barrier (:func:`new_barrier`)."""
 
@@ -73,6 +75,22 @@ def atomic_add(typingctx, arr, idx, value):
 
 
 @intrinsic
+def atomic_cas(typingctx, arr, idx, expected, value):
+    """Set ``arr[idx] = value`` if it equals ``expected``, atomically;
+    returns whether it did."""
+    if not (isinstance(arr, types.Array) and arr.dtype == types.int64):
+        return None
+
+    def codegen(context, builder, sig, args):
+        ptr = _element_pointer(context, builder, sig.args[0], args[0], args[1])
+        exp = context.cast(builder, args[2], sig.args[2], types.int64)
+        val = context.cast(builder, args[3], sig.args[3], types.int64)
+        return builder.extract_value(builder.cmpxchg(ptr, exp, val, "seq_cst", "seq_cst"), 1)
+
+    return types.boolean(arr, idx, expected, value), codegen
+
+
+@intrinsic
 def atomic_load(typingctx, arr, idx):
     """``arr[idx]`` read atomically (acquire): never hoisted out of a loop."""
     if not (isinstance(arr, types.Array) and arr.dtype == types.int64):
@@ -86,7 +104,7 @@ def atomic_load(typingctx, arr, idx):
 
 
 @intrinsic
-def _atomic_store(typingctx, arr, idx, value):
+def atomic_store(typingctx, arr, idx, value):
     """``arr[idx] = value`` written atomically (release)."""
     if not (isinstance(arr, types.Array) and arr.dtype == types.int64):
         return None
@@ -101,7 +119,7 @@ def _atomic_store(typingctx, arr, idx, value):
 
 
 @intrinsic
-def _pause(typingctx):
+def pause(typingctx):
     """The CPU's spin-wait hint (``pause`` on x86, ``yield`` on ARM; nothing elsewhere)."""
     def codegen(context, builder, sig, args):
         if _PAUSE == "pause":
@@ -118,7 +136,7 @@ def _pause(typingctx):
 
 
 @intrinsic
-def _yield_core(typingctx):
+def yield_core(typingctx):
     """Give the core to another runnable thread (``sched_yield``)."""
     def codegen(context, builder, sig, args):
         fnty = ir.FunctionType(ir.IntType(32), [])
@@ -174,7 +192,7 @@ def barrier(bar, threads, spins):
         return atomic_load(bar, _ABORT) == 0
     generation = atomic_load(bar, _GENERATION)
     if atomic_add(bar, _COUNT, 1) == threads - 1:
-        _atomic_store(bar, _COUNT, 0)
+        atomic_store(bar, _COUNT, 0)
         atomic_add(bar, _GENERATION, 1)
         if atomic_load(bar, _SLEEPERS) > 0:
             _futex(bar, _GENERATION, _FUTEX_WAKE, threads, _TIMESPEC)
@@ -184,7 +202,7 @@ def barrier(bar, threads, spins):
         if atomic_load(bar, _ABORT) != 0:
             return False
         if n < spins:
-            _pause()
+            pause()
             n += 1
         elif _SYS_FUTEX:
             # the last thread wakes the sleepers it counts after moving the
@@ -193,13 +211,13 @@ def barrier(bar, threads, spins):
             _futex(bar, _GENERATION, _FUTEX_WAIT, generation & 0xFFFFFFFF, _TIMESPEC)
             atomic_add(bar, _SLEEPERS, -1)
         else:
-            _yield_core()
+            yield_core()
     return atomic_load(bar, _ABORT) == 0
 
 
 @njit(**JIT_FLAGS)
 def _release(bar):
-    _atomic_store(bar, _ABORT, 1)
+    atomic_store(bar, _ABORT, 1)
     _futex(bar, _GENERATION, _FUTEX_WAKE, 1 << 30, _TIMESPEC)
 
 
