@@ -84,12 +84,15 @@ def _directions() -> np.ndarray:
     return np.array(axis + rest, np.int64)
 
 
+_LINE = 128   # two cache lines: the CPU's prefetcher fetches lines in pairs
+
+
 def _per_pellet(n: int, columns: int, dtype: type) -> np.ndarray:
     """Zeros for ``n`` pellets, ``columns`` values each (0: one value, a 1-d
     array), one 64-byte cache line per pellet: the threads of a sweep step
     pellets whose state would otherwise share lines (false sharing cost a
     third of the speed-up of two threads)."""
-    block = np.zeros((n, 64 // np.dtype(dtype).itemsize), dtype)
+    block = np.zeros((n, _LINE // np.dtype(dtype).itemsize), dtype)
     return block[:, 0] if columns == 0 else block[:, :columns]
 
 

@@ -78,9 +78,11 @@ def new_sweep_state(n_cells: int, S: int, n_max: int, n_stats: int,
     slot, and the ready queues of ``threads`` threads."""
     return {
         "scratch": np.zeros((n_cells, S, S), np.uint64),
-        "sbox": np.zeros((n_cells, 4), np.int64),
-        "qnew": np.zeros((n_cells, 4)),
-        "fv": np.zeros((n_cells, 7)),
+        # each cell's on its own pair of cache lines (the threads step cells
+        # two apart at the same time)
+        "sbox": np.zeros((n_cells, 16), np.int64)[:, :4],
+        "qnew": np.zeros((n_cells, 16))[:, :4],
+        "fv": np.zeros((n_cells, 16))[:, :7],
         "cstats": np.zeros((n_cells, n_stats), np.int64),
         "cell_of": np.zeros(max(n_max, 1), np.int64),
         "order": np.zeros(max(n_max, 1), np.int64),
