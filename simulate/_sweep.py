@@ -104,7 +104,18 @@ def new_sweep_state(n_cells: int, S: int, n_max: int, n_stats: int,
 
 @njit(**JIT_FLAGS)
 def _colour(c, ncy):
+    """The phase of cell ``c``: ``(cz % 2, cy % 2)`` as 0-3."""
     return ((c // ncy) % 2) * 2 + (c % ncy) % 2
+
+
+@njit(**JIT_FLAGS)
+def _neighbour(c, i, ncz, ncy):
+    """Cell ``i`` (0-8, row by row) of the 3 x 3 block of cells centred on
+    ``c`` in ``(z, y)``; -1 for ``c`` itself (``i`` 4) and outside the lattice."""
+    z, y = c // ncy + i // 3 - 1, c % ncy + i % 3 - 1
+    if i == 4 or z < 0 or z >= ncz or y < 0 or y >= ncy:
+        return -1
+    return z * ncy + y
 
 
 @njit(**JIT_FLAGS)
@@ -154,17 +165,12 @@ def _bin_cells(active, n_active, anchor, S, cell, ncy, n_cells, cell_of, order, 
     for c in range(n_cells):
         if start[c + 1] == start[c]:
             continue
-        cz, cy = c // ncy, c % ncy
         k = _colour(c, ncy)
         n = 0
-        for dz in range(-1, 2):
-            for dy in range(-1, 2):
-                z, y = cz + dz, cy + dy
-                if (dz == 0 and dy == 0) or z < 0 or z >= ncz or y < 0 or y >= ncy:
-                    continue
-                d = z * ncy + y
-                if start[d + 1] > start[d] and _colour(d, ncy) < k:
-                    n += 1
+        for i in range(9):
+            d = _neighbour(c, i, ncz, ncy)
+            if d >= 0 and start[d + 1] > start[d] and _colour(d, ncy) < k:
+                n += 1
         npred[c] = n
         if n == 0:
             b = owner[c]
@@ -263,16 +269,11 @@ def sweep_worker(t, threads, bar, spins, grid, rows, rbox, anchor, quat, zmin, c
                         scratch, sbox, qnew, fv, rebound)
             # the neighbours of later phases this cell was the last to wait for
             k = _colour(c, ncy)
-            cz, cy = c // ncy, c % ncy
-            for dz in range(-1, 2):
-                for dy in range(-1, 2):
-                    z, y = cz + dz, cy + dy
-                    if (dz == 0 and dy == 0) or z < 0 or z >= ncz or y < 0 or y >= ncy:
-                        continue
-                    e = z * ncy + y
-                    if start[e + 1] > start[e] and _colour(e, ncy) > k:
-                        if atomic_add(npred, e, -1) == 1:
-                            _push(queue, qtail, owner[e], e)
+            for n in range(9):
+                e = _neighbour(c, n, ncz, ncy)
+                if e >= 0 and start[e + 1] > start[e] and _colour(e, ncy) > k:
+                    if atomic_add(npred, e, -1) == 1:
+                        _push(queue, qtail, owner[e], e)
             atomic_add(progress, 8, 1)
         if not barrier(bar, threads, spins):
             result[t, 0], result[t, 1] = -1, 0
