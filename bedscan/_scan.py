@@ -36,8 +36,8 @@ from ._load import ScanError, Sections, load_sections
 from ._qa import write_preview, write_qa
 from ._scan_geometry import (STILL_BAND_MAX, TubeFit, WallFit, fit_tubes, fit_wall, geometry_record,
                              read_geometry)
-from ._segment import (colour_weights, fisher_ratio, packing_masks, phase_plane, segment_slice,
-                       solid_side)
+from ._segment import (OVERLAP_BAND, colour_weights, fisher_ratio, packing_masks, phase_plane,
+                       segment_slice, solid_side)
 
 __all__ = ["scan", "preview", "scan_confidence"]
 
@@ -328,7 +328,10 @@ def _segment_stack(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: f
             "tubes_px": [[float(v) for v in p] if np.isfinite(p[0]) else None for p in tubes.per_slice[k]],
             "threshold": seg.threshold, "delta": seg.delta, "level_void": seg.level_void,
             "level_solid": seg.level_solid, "illumination_range": list(seg.illumination_range),
-            "bubbles": seg.bubbles, "wall_blur_px": bleed, "flags": flags})
+            "bubbles": seg.bubbles, "phase_overlap": seg.overlap,
+            "solid_share_unmixed": seg.unmixed_share, "solid_share_threshold": seg.binary_share,
+            "wall_blur_px": bleed,
+            "flags": flags})
         if keep_images:
             top = max(seg.level_solid, seg.level_void) if np.isfinite(seg.level_solid) else 1.0
             qa_images.append(np.clip(seg.corrected / max(top * 1.3, 1e-3) * 255, 0, 255).astype(np.uint8))
@@ -391,6 +394,24 @@ def _unbleed_wall(reg: np.ndarray, ref: tuple[float, float], r_px: float, pack: 
     return out, float(sigma)
 
 
+OVERLAP_MAX = 0.06
+"""Largest median share of edge-free pixels near the threshold (see
+:attr:`bedscan._segment.SliceSegmentation.overlap`) before the stack is flagged."""
+
+SPLIT_GAP_MAX = 0.005
+"""Largest voidage difference between linear unmixing and the threshold's split
+(mean over sections) before the stack is flagged."""
+
+
+def split_checks(records: list[dict[str, Any]]) -> tuple[float | None, float | None]:
+    """Median phase overlap over sections, and the mean voidage gap between linear unmixing and
+    the threshold's split (unmixed minus thresholded voidage); None where no section has them."""
+    ov = [r["phase_overlap"] for r in records if np.isfinite(r.get("phase_overlap", np.nan))]
+    gaps = [r["solid_share_threshold"] - r["solid_share_unmixed"] for r in records
+            if np.isfinite(r.get("solid_share_unmixed", np.nan))]
+    return (float(np.median(ov)) if ov else None, float(np.mean(gaps)) if gaps else None)
+
+
 def scan_confidence(wall: WallFit, tubes: TubeFit, seg: _Segmented) -> dict[str, Any]:
     """The stack's confidence: ``ok`` or ``low``, with every reason and the figures behind it."""
     q = wall.quality
@@ -418,6 +439,13 @@ def scan_confidence(wall: WallFit, tubes: TubeFit, seg: _Segmented) -> dict[str,
             reasons.append(f"a further tube-like still disc scores {nxt:.2f}")
     if seg.separation < 4.0:
         reasons.append(f"phases poorly separated (Fisher ratio {seg.separation:.1f})")
+    overlap, gap = split_checks(seg.records)
+    if overlap is not None and overlap > OVERLAP_MAX:
+        reasons.append(f"phases overlap ({100 * overlap:.0f}% of the edge-free pixels lie within "
+                       f"{100 * OVERLAP_BAND:.0f}% of the phase contrast of the threshold)")
+    if gap is not None and abs(gap) > SPLIT_GAP_MAX:
+        reasons.append(f"threshold and unmixing disagree (voidage {gap:+.4f} by linear unmixing "
+                       "of the grey levels against the threshold's split)")
     if seg.decided == "auto" and abs(seg.margin) < 0.12:
         reasons.append(f"pellets' side uncertain (margin {seg.margin:+.2f})")
     flagged = sum(1 for r in seg.records if r["flags"])
@@ -427,6 +455,7 @@ def scan_confidence(wall: WallFit, tubes: TubeFit, seg: _Segmented) -> dict[str,
             "wall": {**q, "method": wall.method},
             "tubes": [{"score": s, "coverage": c} for s, c in zip(tubes.scores, tubes.coverage)],
             "phase_separation_fisher": seg.separation, "solid_margin": seg.margin,
+            "phase_overlap_median": overlap, "unmixing_voidage_gap": gap,
             "flagged_slices": flagged}
 
 

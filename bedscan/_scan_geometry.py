@@ -24,7 +24,7 @@ import numpy as np
 from ._geometry import CircleFit, coarse_wall, noise_sigma, refine_circle
 from ._load import ScanError, Sections
 from ._stackgeom import (CONSTANCY_MAX, _colour_gradient, COVERAGE_MIN, MIN_SECTIONS, STILLNESS_MAX, band_roughness,
-                         StillDisc, change_map, measure_disc, packing_circle, refine_edge_circle,
+                         StillDisc, change_map, edge_planes, measure_disc, packing_circle, refine_edge_circle,
                          still_discs, wall_steps)
 
 __all__ = ["WallFit", "TubeFit", "fit_wall", "fit_tubes", "geometry_record", "read_geometry",
@@ -116,8 +116,22 @@ def _smoothing(images: list[np.ndarray], s: float) -> float:
     return float(max(1.5 * s, min(noise_sigma(g) / 0.015, 3.0)))
 
 
-def _coarse_from_stack(secs: Sections, s: float, smooth: float, label: Callable[[int], str]
-                       ) -> tuple[float, float, float, float, float, str] | None:
+class _Planes:
+    """Each section smoothed and split into channel planes once, on first use, for the several
+    wall fits made on it (the same values as smoothing it anew for each fit)."""
+
+    def __init__(self, secs: Sections, smooth: float) -> None:
+        self.secs, self.smooth, self.cache = secs, smooth, {}
+
+    def __getitem__(self, k: int) -> tuple[np.ndarray, ...]:
+        k = int(k)
+        if k not in self.cache:
+            self.cache[k] = edge_planes(self.secs.images[k], self.smooth)
+        return self.cache[k]
+
+
+def _coarse_from_stack(secs: Sections, s: float, smooth: float, label: Callable[[int], str],
+                       planes: _Planes) -> tuple[float, float, float, float, float, str] | None:
     """Coarse wall (cy, cx, r), outer window, roughness ratio, and the method; None if unseen."""
     sc = _scale_of(secs.shape)
     change, mean = change_map(secs.images, scale=sc)
@@ -131,8 +145,8 @@ def _coarse_from_stack(secs: Sections, s: float, smooth: float, label: Callable[
     good_steps = []
     for j, c in enumerate(cands):
         up = 4 + 4 * s if j + 1 == len(cands) else min(4 + 4 * s, 0.5 * (cands[j + 1] - c))
-        fits = [refine_edge_circle(secs.images[k], cy, cx, c, inner_px=4 + 2 * s, outer_px=up,
-                                   smooth_px=smooth) for k in probe]
+        fits = [refine_edge_circle(planes[k], cy, cx, c, inner_px=4 + 2 * s, outer_px=up)
+                for k in probe]
         good = [(k, f) for k, f in zip(probe, fits) if f is not None]
         if len(good) < max(1, len(probe) // 2 + 1):
             continue
@@ -162,7 +176,8 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
     label = label or (lambda k: secs.names[k])
     s = min(secs.shape) / 512.0
     smooth = _smoothing(secs.images, s)
-    coarse = _coarse_from_stack(secs, s, smooth, label) if n >= MIN_SECTIONS else None
+    planes = _Planes(secs, smooth)
+    coarse = _coarse_from_stack(secs, s, smooth, label, planes) if n >= MIN_SECTIONS else None
     fits: list[CircleFit] = []
     rough = float("nan")
     still_band = None
@@ -170,7 +185,7 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
     if coarse is not None:
         cy, cx, r, up, rough, method = coarse
         try:
-            fits = _fit_sections(secs, cy, cx, r, 4 + 2 * s, up, smooth, label, progress)
+            fits = _fit_sections(planes, n, cy, cx, r, 4 + 2 * s, up, label, progress)
         except ScanError as exc:  # the gradient search below may still find it
             first_error, coarse, fits = exc, None, []
     if coarse is not None:
@@ -180,8 +195,8 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
         band, r_in = _still_band(secs, fits, s)
         if band > STILL_BAND_MAX * r:
             c2 = np.median([[f.cy, f.cx] for f in fits], axis=0)
-            refit = _fit_sections(secs, float(c2[0]), float(c2[1]), r_in, 4 + 2 * s,
-                                  min(4 + 4 * s, 0.5 * band + 2), smooth, label, None, strict=False)
+            refit = _fit_sections(planes, n, float(c2[0]), float(c2[1]), r_in, 4 + 2 * s,
+                                  min(4 + 4 * s, 0.5 * band + 2), label, None, strict=False)
             if refit is not None:
                 fits = refit
                 method += ", moved in to where the registered sections stop changing"
@@ -217,8 +232,8 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
     # outermost edge above the noise, which found the circle, sits a little off the edge's middle)
     r2 = []
     for k in range(n):
-        f2 = refine_edge_circle(secs.images[k], fits[k].cy, fits[k].cx, fits[k].r, inner_px=3.0,
-                                outer_px=3.0, smooth_px=smooth, pick="strongest")
+        f2 = refine_edge_circle(planes[k], fits[k].cy, fits[k].cx, fits[k].r, inner_px=3.0,
+                                outer_px=3.0, pick="strongest")
         if f2 is not None and f2.support >= 0.5:
             r2.append(f2.r)
     if len(r2) >= max(1, n // 2):
@@ -231,9 +246,8 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
         # then still counts beside the strong one where pellets touch the wall)
         # a slice whose own radius strayed starts from a worse centre: a wider window
         hw = 3.0 if abs(radii[k] - r_med) <= r_tol else 3.0 + abs(radii[k] - r_med)
-        refit = refine_edge_circle(secs.images[k], fits[k].cy, fits[k].cx, r_med, inner_px=hw,
-                                   outer_px=hw, radius=r_med, level=fits[k].level, smooth_px=smooth,
-                                   pick="strongest")
+        refit = refine_edge_circle(planes[k], fits[k].cy, fits[k].cx, r_med, inner_px=hw,
+                                   outer_px=hw, radius=r_med, level=fits[k].level, pick="strongest")
         if refit is not None and refit.support >= 0.5:
             fits[k] = refit
         else:
@@ -262,16 +276,14 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
                    smooth_px=smooth, quality=quality)
 
 
-def _fit_sections(secs: Sections, cy: float, cx: float, r: float, inner: float, outer: float,
-                  smooth: float, label: Callable[[int], str], progress: ProgressFn | None,
+def _fit_sections(planes: _Planes, n: int, cy: float, cx: float, r: float, inner: float,
+                  outer: float, label: Callable[[int], str], progress: ProgressFn | None,
                   strict: bool = True) -> list[CircleFit] | None:
     """Every section's wall circle refined from the coarse ``(cy, cx, r)``; a section without
     one raises :class:`ScanError` (or, not ``strict``, returns None)."""
-    n = len(secs)
     fits = []
     for k in range(n):
-        f = refine_edge_circle(secs.images[k], cy, cx, r, inner_px=inner, outer_px=outer,
-                               smooth_px=smooth)
+        f = refine_edge_circle(planes[k], cy, cx, r, inner_px=inner, outer_px=outer)
         if f is None or f.support < 0.45 or f.rms_px > 1.5:
             if not strict:
                 return None
@@ -519,9 +531,15 @@ def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: fl
         # where the template's centre pixel lands: the tube's place on this section; then to
         # a fraction of a pixel on the tube's outer edge where that edge is clear
         py, px = y0 + j + fy + half, x0 + i + fx + half
-        f = refine_edge_circle(secs.images[k], py, px, tube_r, inner_px=2.0, outer_px=2.0,
-                               radius=tube_r, pick="strongest", n_angles=180, passes=1,
-                               smooth_px=1.0)
+        # on a crop about the tube: the smoothing's kernel (sigma 1 px, 4 px each side) and the
+        # profiles (tube_r + 2 px) stay well inside it, so the crop smooths as the whole image would
+        c0y, c0x = max(0, int(py - tube_r) - 12), max(0, int(px - tube_r) - 12)
+        c1y, c1x = min(h, int(py + tube_r) + 13), min(w, int(px + tube_r) + 13)
+        f = refine_edge_circle(secs.images[k][c0y:c1y, c0x:c1x], py - c0y, px - c0x, tube_r,
+                               inner_px=2.0, outer_px=2.0, radius=tube_r, pick="strongest",
+                               n_angles=180, passes=1, smooth_px=1.0)
+        if f is not None:
+            f = replace(f, cy=f.cy + c0y, cx=f.cx + c0x)
         if f is not None and f.support >= 0.7 and f.rms_px <= 0.8 and math.hypot(f.cy - py, f.cx - px) <= 1.0:
             py, px = f.cy, f.cx
         pos[k] = (py, px)

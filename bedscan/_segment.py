@@ -43,7 +43,11 @@ from compare import INSERT, OUTSIDE, SOLID, VOID
 from ._geometry import gradient_magnitude
 
 __all__ = ["SliceSegmentation", "segment_slice", "packing_masks", "colour_weights", "phase_plane",
-           "solid_side", "fisher_ratio"]
+           "solid_side", "fisher_ratio", "OVERLAP_BAND"]
+
+OVERLAP_BAND = 0.25
+"""Half-width, as a share of the local phase contrast, of the band about the threshold in which
+:attr:`SliceSegmentation.overlap` counts edge-free pixels."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,6 +73,20 @@ class SliceSegmentation:
         False when the threshold was given.
     bubbles : int
         Components taken for bubbles and set to void.
+    unmixed_share, binary_share : float
+        Solid share of the edge-free packing space (``stats_mask``) by linear
+        unmixing of the corrected grey between the two phase levels (each
+        pixel counts ``(g - void) / (solid - void)``, unclipped, bubbles as
+        void), and by the threshold (NaN when the threshold was given).
+        Blur and per-pellet brightness spread move a threshold's boundary but
+        not the unmixed area (blur keeps the mean), so the two disagree when
+        the split is off.
+    overlap : float
+        Share of the edge-free sample pixels whose grey lies within a
+        quarter of the local phase contrast of the threshold (NaN when the
+        threshold was given): near 0 when the two phases are distinct, large
+        when some pellets (or resin) are so close to the other phase's grey
+        that their class is a matter of noise.
     """
 
     solid: np.ndarray
@@ -82,6 +100,9 @@ class SliceSegmentation:
     illumination_range: tuple[float, float]
     automatic: bool
     bubbles: int = 0
+    overlap: float = float("nan")
+    unmixed_share: float = float("nan")
+    binary_share: float = float("nan")
 
 
 def packing_masks(shape: tuple[int, int], centre: tuple[float, float], radius_px: float,
@@ -397,6 +418,9 @@ def segment_slice(grey: np.ndarray, pack: np.ndarray, stats_mask: np.ndarray, *,
     delta = delta_fraction * abs(contrast)
     tmap: np.ndarray | float = t
     dmap: np.ndarray | float = delta
+    cmap: np.ndarray | float = abs(contrast)
+    lo_lv: np.ndarray | float = m0
+    hi_lv: np.ndarray | float = m1
     if threshold is None and illumination_degree > 0 and contrast > 0:
         # light that adds (glare, flare) as well as multiplies: each phase's level is its own
         # smooth surface, and the threshold the surface midway between them
@@ -404,10 +428,19 @@ def segment_slice(grey: np.ndarray, pack: np.ndarray, stats_mask: np.ndarray, *,
         if fields is not None:
             lo_map, hi_map = fields
             tmap = 0.5 * (lo_map + hi_map)
-            dmap = delta_fraction * (hi_map - lo_map)
+            cmap = hi_map - lo_map
+            lo_lv, hi_lv = lo_map, hi_map
+            dmap = delta_fraction * cmap
             t = float(np.median(tmap[pack])) if pack.any() else t
             delta = float(np.median(dmap[pack])) if pack.any() else delta
             m0, m1 = float(np.median(lo_map[pack])), float(np.median(hi_map[pack]))
+    overlap = float("nan")
+    if threshold is None and contrast > 0:
+        # pixels away from edges should sit at their phase's level: a share of them close to the
+        # threshold means the phases overlap (a dim pellet, a pale resin patch), not blur
+        tv = tmap[jj, ii] if isinstance(tmap, np.ndarray) else tmap
+        cv = cmap[jj, ii] if isinstance(cmap, np.ndarray) else cmap
+        overlap = float(np.mean(np.abs(vals - tv) < OVERLAP_BAND * cv))
     # the sensitivity masks skip the speck cleanup (it moves the voidage by ~1e-4); "minus"
     # moves the threshold by delta towards the void level (more solid), "plus" away from it
     if bright_solid:
@@ -418,13 +451,29 @@ def segment_slice(grey: np.ndarray, pack: np.ndarray, stats_mask: np.ndarray, *,
         lv, ls = m1, m0
     solid = _cleanup(raw & pack, pack, min_area_px)
     n_bubbles = 0
+    bubble_px = None
     if bubble_area_px > 0:
+        kept = solid
         solid, n_bubbles = _remove_bubbles(solid, pack, bubble_area_px)
+        if n_bubbles:
+            bubble_px = cv2.dilate((kept & ~solid).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    unmixed = binary = float("nan")
+    if threshold is None and contrast > 0 and stats_mask.any():
+        # clipped far outside the two levels only: noise stays unbiased, while highlights on
+        # pellets and odd specks cannot outweigh their area
+        share = np.clip((g - lo_lv) / np.maximum(hi_lv - lo_lv, np.float32(1e-6)), -0.5, 1.5)
+        if not bright_solid:
+            share = 1 - share
+        if bubble_px is not None:
+            share = np.where(bubble_px, np.float32(0), share)
+        unmixed = float(np.mean(share[stats_mask], dtype=np.float64))
+        binary = float(np.mean(solid[stats_mask], dtype=np.float64))
     results = [solid, minus & pack, plus & pack]
     return SliceSegmentation(solid=results[0], solid_minus=results[1], solid_plus=results[2],
                              threshold=t, delta=delta, level_void=lv, level_solid=ls,
                              corrected=g, illumination_range=(lo_f, hi_f),
-                             automatic=threshold is None, bubbles=n_bubbles)
+                             automatic=threshold is None, bubbles=n_bubbles, overlap=overlap,
+                             unmixed_share=unmixed, binary_share=binary)
 
 
 def phase_plane(solid: np.ndarray, pack: np.ndarray, tubes: np.ndarray) -> np.ndarray:

@@ -51,6 +51,7 @@ from scipy.signal import fftconvolve
 from ._geometry import CircleFit, trimmed_circle_fit
 
 __all__ = ["change_map", "packing_circle", "wall_steps", "band_roughness", "refine_edge_circle",
+           "edge_planes",
            "still_discs", "StillDisc",
            "measure_disc", "DiscMaps", "COVERAGE_MIN", "STILLNESS_MAX", "CONSTANCY_MAX", "SYMMETRY_MIN",
            "MIN_SECTIONS"]
@@ -230,6 +231,17 @@ def _robust_circle(y: np.ndarray, x: np.ndarray) -> tuple[float, float, float] |
     return None if found is None else found[0]
 
 
+def edge_planes(image: np.ndarray, smooth_px: float = 0.0) -> tuple[np.ndarray, ...]:
+    """A section smoothed (Gaussian ``smooth_px``) and split into contiguous float32 channel
+    planes, the form :func:`refine_edge_circle` samples."""
+    img = np.asarray(image, np.float32)
+    if smooth_px > 0:
+        img = cv2.GaussianBlur(img, (0, 0), smooth_px)
+    if img.ndim == 2:
+        return (np.ascontiguousarray(img),)
+    return tuple(np.ascontiguousarray(img[:, :, ch]) for ch in range(img.shape[2]))
+
+
 def refine_edge_circle(image: np.ndarray, cy: float, cx: float, r: float, *, inner_px: float,
                        outer_px: float, pick: str = "outermost", radius: float | None = None,
                        n_angles: int = 720, level: float | None = None, passes: int = 2,
@@ -245,14 +257,12 @@ def refine_edge_circle(image: np.ndarray, cy: float, cx: float, r: float, *, inn
     strongest edges), or the strongest (every profile's, outliers rejected).
     ``radius`` holds the radius fixed. ``smooth_px`` is a Gaussian sigma
     applied to the image first (isotropic, so the circle does not move), for
-    noisy images.
+    noisy images. ``image`` may also be the tuple :func:`edge_planes` made
+    (already smoothed; ``smooth_px`` is then not applied again), so that a
+    section fitted several times is smoothed and split into channels once.
     """
-    img = np.asarray(image, np.float32)
-    if smooth_px > 0:
-        img = cv2.GaussianBlur(img, (0, 0), smooth_px)
-    if img.ndim == 2:
-        img = img[:, :, None]
-    h, w = img.shape[:2]
+    planes = image if isinstance(image, tuple) else edge_planes(image, smooth_px)
+    h, w = planes[0].shape
     step = 0.25
     fit = None
     lo, hi = r - inner_px, r + outer_px
@@ -269,8 +279,8 @@ def refine_edge_circle(image: np.ndarray, cy: float, cx: float, r: float, *, inn
             return None
         mx, my = sx[inside].astype(np.float32), sy[inside].astype(np.float32)
         sq = np.zeros(mx.shape, np.float64)
-        for ch in range(img.shape[2]):
-            prof = cv2.remap(np.ascontiguousarray(img[:, :, ch]), mx, my, cv2.INTER_LINEAR)
+        for plane in planes:
+            prof = cv2.remap(plane, mx, my, cv2.INTER_LINEAR)
             d = np.gradient(gaussian_filter1d(prof.astype(np.float64), 0.7 / step, axis=1), step, axis=1)
             sq += d * d
         sd = np.sqrt(sq)

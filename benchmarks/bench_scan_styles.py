@@ -13,7 +13,8 @@ tubes) and an OA2-like bed (5.3 mm pellets, one tube), ``--slices`` sections
 ``tests/bedscan/scan_figures.TARGETS``; a scan that misses them is a failure,
 and the failure is **refused** (a one-line ScanError), **flagged** (the scan's
 confidence is ``low``: the user is told) or **silently wrong** (confidence
-``ok``). Every failure is printed with its figures.
+``ok``). Every seed is printed with what it did, its phase-split checks and
+its confidence reasons (a pass can be ``low`` too).
 """
 
 from __future__ import annotations
@@ -47,11 +48,14 @@ def one(bed, style, seed, slice_mm):
             return "refused", str(exc), None
     fig = scan_figures(bed, drawn, m)
     miss = misses(fig)
-    if not miss:
-        return "pass", "", fig
     conf = m.provenance["confidence"]
+    checks = (f"overlap {conf['phase_overlap_median']:.3f}, unmixing gap {conf['unmixing_voidage_gap']:+.4f}"
+              if conf.get("unmixing_voidage_gap") is not None else "")
+    said = f"{checks}; confidence {conf['level']} {conf['reasons']}"
+    if not miss:
+        return "pass", f"bulk error {fig['bulk_error']:.4f}; {said}", fig
     kind = "flagged" if conf["level"] == "low" else "silently wrong"
-    return kind, f"misses {', '.join(miss)}; confidence {conf['level']} {conf['reasons']}", fig
+    return kind, f"misses {', '.join(miss)}; {said}", fig
 
 
 def speed(repeats: int) -> None:
@@ -89,14 +93,16 @@ def main() -> int:
                 figs = "" if fig is None else " ".join(f"{k}={v:.3g}" for k, v in fig.items())
                 print(f"named {style:16s} {name}: {kind} {figs} {why}", flush=True)
     counts = {"pass": 0, "refused": 0, "flagged": 0, "silently wrong": 0}
+    low_passes = 0
     for j in range(args.n):
         seed = args.first_seed + j
         kind, why, fig = one(pair[j % 2], "random", seed, args.slice_mm)
         counts[kind] += 1
-        if kind != "pass":
-            print(f"random {seed} ({'TA1' if j % 2 == 0 else 'OA2'}-like): {kind}: {why}", flush=True)
-    print(f"random styles: {counts['pass']}/{args.n} pass; refused {counts['refused']}, "
-          f"flagged {counts['flagged']}, silently wrong {counts['silently wrong']}")
+        low_passes += kind == "pass" and "confidence low" in why
+        print(f"random {seed} ({'TA1' if j % 2 == 0 else 'OA2'}-like): {kind}: {why}", flush=True)
+    print(f"random styles: {counts['pass']}/{args.n} pass ({low_passes} of them with confidence low); "
+          f"refused {counts['refused']}, flagged {counts['flagged']}, "
+          f"silently wrong {counts['silently wrong']}")
     return 0
 
 

@@ -45,6 +45,9 @@ def test_named_style_meets_the_targets(beds, tmp_path, style, bed_name):
     fig = scan_figures(bed, drawn, measured)
     assert not misses(fig), fig
     assert len(measured.inserts_mm) == len(bed.inserts_mm)
+    # the phase-split checks do not flag a split that is right
+    assert not [r for r in measured.provenance["confidence"]["reasons"]
+                if r.startswith(("phases overlap", "threshold and unmixing"))]
     want = "dark" if style in ("clear-resin", "dark-pellets") else "bright"
     assert measured.provenance["solid"]["pellets"] == want
 

@@ -4,6 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
+from bedscan._scan import OVERLAP_MAX
 from bedscan._segment import colour_weights, packing_masks, segment_slice
 
 from .naive_circle import disc_image
@@ -87,3 +88,50 @@ def test_colour_weights_follow_the_resin_lead_axis():
     assert separation > 100  # 0.3 apart on the best axis, noise 0.01
     assert w.sum() == pytest.approx(1.0) and (w >= 0).all()
     assert w[2] > w[1] > w[0]  # blue separates amber resin from grey lead best
+
+
+
+def _spread_discs(levels):
+    """Discs on a jittered grid (none overlap), levels taken in turn."""
+    rng = np.random.default_rng(7)
+    discs, k = [], 0
+    for cy in range(25, 180, 30):
+        for cx in range(25, 180, 30):
+            discs.append((cy + rng.uniform(-2, 2), cx + rng.uniform(-2, 2), rng.uniform(7, 11),
+                          levels[k % len(levels)]))
+            k += 1
+    return discs
+
+
+def _masks(shape):
+    pack, _ = packing_masks(shape, (99.5, 99.5), 97.0, [])
+    stats, _ = packing_masks(shape, (99.5, 99.5), 97.0, [], margin_px=3)
+    return pack, stats
+
+
+def test_unmixed_share_keeps_the_area_the_threshold_loses_to_blur():
+    # a blurred disc's midpoint contour runs inside its edge (by sigma^2 / 2r), so the threshold
+    # loses about pi sigma^2 of solid per pellet; unmixing between the levels keeps it
+    shape = (200, 200)
+    discs = _spread_discs([0.8])
+    pack, stats = _masks(shape)
+    truth = float(disc_image(shape, [d[:3] + (1.0,) for d in discs], 0.0, supersample=4)[stats].mean())
+    img = cv2.GaussianBlur(disc_image(shape, discs, 0.3, supersample=4), (0, 0), 1.8)
+    seg = segment_slice(img, pack, stats)
+    assert seg.unmixed_share == pytest.approx(truth, abs=0.004)
+    assert seg.binary_share == pytest.approx(float(seg.solid[stats].mean()))
+    assert truth - seg.binary_share > 0.008
+    assert seg.overlap < 0.01  # distinct phases: edge-free pixels sit at their levels
+    # a given threshold has no levels to unmix between
+    manual = segment_slice(img, pack, stats, threshold=0.55)
+    assert np.isnan(manual.unmixed_share) and np.isnan(manual.overlap)
+
+
+def test_dim_pellets_show_as_phase_overlap():
+    # one pellet in three so dim (0.5 against resin 0.3 and pellets 0.9) that it lies within a
+    # quarter of the contrast of the threshold
+    shape = (200, 200)
+    pack, stats = _masks(shape)
+    img = cv2.GaussianBlur(disc_image(shape, _spread_discs([0.9, 0.5, 0.9]), 0.3, supersample=4),
+                           (0, 0), 1.0)
+    assert segment_slice(img, pack, stats).overlap > OVERLAP_MAX
