@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass
 
 import cv2
+import numba
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from scipy.signal import fftconvolve
@@ -206,13 +207,6 @@ def coarse_wall(grey: np.ndarray, *, r_min_frac: float = 0.2, r_max_frac: float 
     return ((cy_s + 0.5) * scale[0] - 0.5, (cx_s + 0.5) * scale[1] - 0.5, r_s * 0.5 * (scale[0] + scale[1]))
 
 
-def _normal_equations(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(a.T a, a.T b)`` summed row after row in a fixed order (no BLAS), so a fit gives the
-    same bits whatever the arrays' alignment or the BLAS library's threads."""
-    a = np.ascontiguousarray(a, np.float64)
-    return (a[:, :, None] * a[:, None, :]).sum(axis=0), (a * np.asarray(b, np.float64)[:, None]).sum(axis=0)
-
-
 def fit_circle(y: np.ndarray, x: np.ndarray, *, radius: float | None = None,
                init: tuple[float, float, float] | None = None,
                iterations: int = 20) -> tuple[float, float, float]:
@@ -244,36 +238,101 @@ def fit_circle(y: np.ndarray, x: np.ndarray, *, radius: float | None = None,
     x = np.asarray(x, np.float64)
     if init is None:
         # Kasa: x^2 + y^2 = 2 a x + 2 b y + c
-        A = np.column_stack([2 * x, 2 * y, np.ones_like(x)])
-        rhs = x * x + y * y
-        try:
-            sol = np.linalg.solve(*_normal_equations(A, rhs))
-        except np.linalg.LinAlgError:
-            sol = np.linalg.lstsq(A, rhs, rcond=None)[0]
+        sol = _kasa(np.ascontiguousarray(x), np.ascontiguousarray(y))
+        if not np.all(np.isfinite(sol)):
+            A = np.column_stack([2 * x, 2 * y, np.ones_like(x)])
+            sol = np.linalg.lstsq(A, x * x + y * y, rcond=None)[0]
         cx, cy = float(sol[0]), float(sol[1])
         r = float(math.sqrt(max(sol[2] + cx * cx + cy * cy, 1e-12)))
     else:
         cy, cx, r = (float(v) for v in init)
     if radius is not None:
         r = float(radius)
+    return _gauss_newton_circle(np.ascontiguousarray(y), np.ascontiguousarray(x), cy, cx, r,
+                                radius is not None, int(iterations))
+
+
+@numba.njit(cache=True)
+def _kasa(x, y):  # pragma: no cover - compiled
+    """The Kasa fit's ``(a, b, c)`` of ``x^2 + y^2 = 2 a x + 2 b y + c``: normal equations summed
+    point after point, solved by Cramer's rule (NaN when singular)."""
+    s00 = s01 = s02 = s11 = s12 = s22 = 0.0
+    b0 = b1 = b2 = 0.0
+    for i in range(x.size):
+        u, v = 2.0 * x[i], 2.0 * y[i]
+        q = x[i] * x[i] + y[i] * y[i]
+        s00 += u * u
+        s01 += u * v
+        s02 += u
+        s11 += v * v
+        s12 += v
+        s22 += 1.0
+        b0 += u * q
+        b1 += v * q
+        b2 += q
+    out = np.full(3, np.nan)
+    c00 = s11 * s22 - s12 * s12
+    c01 = s02 * s12 - s01 * s22
+    c02 = s01 * s12 - s02 * s11
+    det = s00 * c00 + s01 * c01 + s02 * c02
+    if det == 0.0 or not math.isfinite(det):
+        return out
+    c11 = s00 * s22 - s02 * s02
+    c12 = s01 * s02 - s00 * s12
+    c22 = s00 * s11 - s01 * s01
+    out[0] = (c00 * b0 + c01 * b1 + c02 * b2) / det
+    out[1] = (c01 * b0 + c11 * b1 + c12 * b2) / det
+    out[2] = (c02 * b0 + c12 * b1 + c22 * b2) / det
+    return out
+
+
+@numba.njit(cache=True)
+def _gauss_newton_circle(y, x, cy, cx, r, fixed, iterations):  # pragma: no cover - compiled
+    """Gauss-Newton steps on the orthogonal distances of the points to the circle; the normal
+    equations are summed point after point (a fixed order, the same bits in every run) and
+    solved by Cramer's rule; a singular system ends the iteration."""
     for _ in range(iterations):
-        dy, dx = y - cy, x - cx
-        d = np.maximum(np.hypot(dy, dx), 1e-12)
-        res = d - r
-        if radius is None:
-            J = np.column_stack([-dy / d, -dx / d, -np.ones_like(d)])
+        s00 = s01 = s02 = s11 = s12 = s22 = 0.0
+        b0 = b1 = b2 = 0.0
+        for i in range(y.size):
+            dy, dx = y[i] - cy, x[i] - cx
+            d = max(math.sqrt(dy * dy + dx * dx), 1e-12)
+            res = d - r
+            j0, j1 = -dy / d, -dx / d
+            s00 += j0 * j0
+            s01 += j0 * j1
+            s11 += j1 * j1
+            b0 -= j0 * res
+            b1 -= j1 * res
+            if not fixed:
+                s02 -= j0
+                s12 -= j1
+                s22 += 1.0
+                b2 += res
+        if fixed:
+            det = s00 * s11 - s01 * s01
+            if det == 0.0 or not math.isfinite(det):
+                break
+            t0 = (b0 * s11 - s01 * b1) / det
+            t1 = (s00 * b1 - s01 * b0) / det
+            t2 = 0.0
         else:
-            J = np.column_stack([-dy / d, -dx / d])
-        try:
-            jtj, jtr = _normal_equations(J, res)
-            step = np.linalg.solve(jtj, -jtr)
-        except np.linalg.LinAlgError:
-            break
-        cy += float(step[0])
-        cx += float(step[1])
-        if radius is None:
-            r += float(step[2])
-        if float(np.abs(step).max()) < 1e-7:
+            c00 = s11 * s22 - s12 * s12
+            c01 = s02 * s12 - s01 * s22
+            c02 = s01 * s12 - s02 * s11
+            det = s00 * c00 + s01 * c01 + s02 * c02
+            if det == 0.0 or not math.isfinite(det):
+                break
+            c11 = s00 * s22 - s02 * s02
+            c12 = s01 * s02 - s00 * s12
+            c22 = s00 * s11 - s01 * s01
+            t0 = (c00 * b0 + c01 * b1 + c02 * b2) / det
+            t1 = (c01 * b0 + c11 * b1 + c12 * b2) / det
+            t2 = (c02 * b0 + c12 * b1 + c22 * b2) / det
+        cy += t0
+        cx += t1
+        r += t2
+        if max(abs(t0), abs(t1), abs(t2)) < 1e-7:
             break
     return cy, cx, r
 

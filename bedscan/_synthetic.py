@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from compare import INSERT, OUTSIDE, SOLID, Bed, __version__
@@ -41,13 +42,9 @@ def tube_positions_mm(axis_yx_mm: tuple[float, float], n_tubes: int, circle_mm: 
 def _relax(pos: np.ndarray, rad: float, radius: float, z_range: tuple[float, float],
            tubes: np.ndarray, tube_r: float, iterations: int) -> np.ndarray:
     """Push overlapping spheres ``(z, y, x)`` apart inside the annulus and the height range."""
-    n = len(pos)
-    eye = np.eye(n)
     for _ in range(iterations):
-        d = pos[:, None, :] - pos[None, :, :]
-        dist = np.sqrt((d ** 2).sum(-1)) + eye
-        overlap = np.maximum(2 * rad - dist, 0.0) * (1 - eye)
-        pos = pos + 0.5 * (overlap[:, :, None] * d / dist[:, :, None]).sum(1)
+        push, worst = _pair_push(pos, float(rad))
+        pos = pos + 0.5 * push
         pos[:, 0] = np.clip(pos[:, 0], *z_range)
         r = np.hypot(pos[:, 1], pos[:, 2])
         limit = radius - rad
@@ -59,9 +56,37 @@ def _relax(pos: np.ndarray, rad: float, radius: float, z_range: tuple[float, flo
             need = tube_r + rad
             push = np.where(dt < need, (need - dt) / np.maximum(dt, 1e-9), 0.0)
             pos[:, 1:] += v * push[:, None]
-        if overlap.max() < 0.01 * rad:
+        if worst < 0.01 * rad:
             break
     return pos
+
+
+@numba.njit(cache=True)
+def _pair_push(pos, rad):  # pragma: no cover - compiled
+    """Sum over the other spheres of ``overlap * d / dist`` for every sphere, and the largest
+    overlap: the dense pair sums of the relaxation, term by term and in the order ``j = 0, 1,
+    ...`` (as numpy sums them over that axis), without the ``(n, n, 3)`` arrays."""
+    n = pos.shape[0]
+    out = np.zeros((n, 3))
+    worst = 0.0
+    for i in range(n):
+        a0, a1, a2 = 0.0, 0.0, 0.0
+        for j in range(n):
+            if j == i:
+                continue
+            d0 = pos[i, 0] - pos[j, 0]
+            d1 = pos[i, 1] - pos[j, 1]
+            d2 = pos[i, 2] - pos[j, 2]
+            dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            ov = 2 * rad - dist
+            if ov > 0.0:
+                a0 += ov * d0 / dist
+                a1 += ov * d1 / dist
+                a2 += ov * d2 / dist
+                if ov > worst:
+                    worst = ov
+        out[i, 0], out[i, 1], out[i, 2] = a0, a1, a2
+    return out, worst
 
 
 def procedural_bed(*, column_mm: float = 80.0, height_mm: float = 50.0, slice_mm: float = 1.0,
