@@ -84,12 +84,15 @@ def _directions() -> np.ndarray:
     return np.array(axis + rest, np.int64)
 
 
+_LINE = 128   # two cache lines: the CPU's prefetcher fetches lines in pairs
+
+
 def _per_pellet(n: int, columns: int, dtype: type) -> np.ndarray:
     """Zeros for ``n`` pellets, ``columns`` values each (0: one value, a 1-d
     array), one 64-byte cache line per pellet: the threads of a sweep step
     pellets whose state would otherwise share lines (false sharing cost a
     third of the speed-up of two threads)."""
-    block = np.zeros((n, 64 // np.dtype(dtype).itemsize), dtype)
+    block = np.zeros((n, _LINE // np.dtype(dtype).itemsize), dtype)
     return block[:, 0] if columns == 0 else block[:, :columns]
 
 
@@ -260,8 +263,8 @@ class _Run:
                   self.params, self.dirs, self.shape.kind, self.sparams, self.template,
                   max_sweeps, mode, self.cell, self.ncy, ss["scratch"], ss["sbox"], ss["qnew"],
                   ss["fv"], ss["cstats"], ss["cell_of"], ss["order"], ss["start"], ss["fill"],
-                  ss["n_colour"], ss["bin_cells"], ss["bin_fill"],
-                  ss["claim"], ss["result"])
+                  ss["owner"], ss["npred"], ss["queue"], ss["qhead"], ss["qtail"],
+                  ss["progress"], ss["result"])
         ss["cstats"][:] = 0
         if T == 1:
             sweep_worker(0, 1, *common)
