@@ -371,6 +371,28 @@ def trimmed_circle_fit(y: np.ndarray, x: np.ndarray, *, radius: float | None = N
     return c, res, inl
 
 
+def edge_circle_fit(py: np.ndarray, px: np.ndarray, strength: np.ndarray, strong: np.ndarray,
+                    n_in: int, *, centre: tuple[float, float], radius: float | None,
+                    inlier_px: float | None, polarity: float, level: float) -> CircleFit | None:
+    """:func:`trimmed_circle_fit` of edge points ``(py, px)`` found on
+    ``n_in`` radial profiles, as a :class:`CircleFit` (support over the
+    profiles, median strength of the inliers, the inliers' share among the
+    ``strong`` points); a fixed ``radius`` starts from ``centre``."""
+    found = trimmed_circle_fit(py, px, radius=radius, inlier_px=inlier_px,
+                               init=None if radius is None else (centre[0], centre[1], radius))
+    if found is None:
+        return None
+    c, res, inl = found
+    any_in = bool(np.any(inl))
+    return CircleFit(cy=float(c[0]), cx=float(c[1]), r=float(c[2]),
+                     rms_px=float(np.sqrt(np.mean(res[inl] ** 2))) if any_in else float("inf"),
+                     support=float(np.count_nonzero(inl)) / n_in,
+                     n_points=int(np.count_nonzero(inl)),
+                     strength=float(np.median(strength[inl])) if any_in else 0.0,
+                     polarity=polarity, level=level,
+                     strong_support=float(np.count_nonzero(inl & strong)) / n_in)
+
+
 def _edge_points(image: np.ndarray, cy: float, cx: float, r: float, half_width: float,
                  n_angles: int, polarity: float | None, step: float = 0.25,
                  pick: str = "strongest", k_noise: float = 3.5, level: float | None = None
@@ -493,19 +515,12 @@ def refine_circle(image: np.ndarray, cy: float, cx: float, r: float, *, half_wid
             else np.zeros(ys.size, bool)
         if np.count_nonzero(keep) < 8:
             return None
-        py, px, pstrong = ys[keep], xs[keep], strong[keep]
-        found = trimmed_circle_fit(py, px, radius=radius, inlier_px=inlier_px,
-                                   init=None if radius is None else (cy, cx, radius))
-        if found is None:
+        fit = edge_circle_fit(ys[keep], xs[keep], strength[keep], strong[keep], n_in,
+                              centre=(cy, cx), radius=radius, inlier_px=inlier_px,
+                              polarity=float(pol), level=float(level or 0.0))
+        if fit is None:
             return None
-        c, res, inl = found
-        rms = float(np.sqrt(np.mean(res[inl] ** 2))) if np.any(inl) else float("inf")
-        cy, cx, r = c
-        fit = CircleFit(cy=float(cy), cx=float(cx), r=float(r), rms_px=rms,
-                        support=float(np.count_nonzero(inl)) / n_in, n_points=int(np.count_nonzero(inl)),
-                        strength=float(np.median(strength[keep][inl])) if np.any(inl) else 0.0,
-                        polarity=float(pol), level=float(level or 0.0),
-                        strong_support=float(np.count_nonzero(inl & pstrong)) / n_in)
+        cy, cx, r = fit.cy, fit.cx, fit.r
         hw = max(3.0, hw / 3.0)
     return fit
 

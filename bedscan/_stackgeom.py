@@ -48,7 +48,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from scipy.signal import fftconvolve
 
-from ._geometry import CircleFit, trimmed_circle_fit
+from ._geometry import CircleFit, edge_circle_fit, trimmed_circle_fit
 
 __all__ = ["change_map", "packing_circle", "wall_steps", "band_roughness", "refine_edge_circle",
            "edge_planes",
@@ -312,19 +312,11 @@ def refine_edge_circle(image: np.ndarray, cy: float, cx: float, r: float, *, inn
         rr = radii[k] + np.clip(off, -0.5, 0.5) * step
         sel = ang[inside]
         py, px = (cy + np.sin(sel) * rr)[found], (cx + np.cos(sel) * rr)[found]
-        strength = a1[found]
-        found = trimmed_circle_fit(py, px, radius=radius, inlier_px=inlier_px,
-                                   init=None if radius is None else (cy, cx, radius))
-        if found is None:
+        fit = edge_circle_fit(py, px, a1[found], np.ones(py.size, bool), n_in, centre=(cy, cx),
+                              radius=radius, inlier_px=inlier_px, polarity=0.0, level=float(level))
+        if fit is None:
             return None
-        c, res, inl = found
-        rms = float(np.sqrt(np.mean(res[inl] ** 2))) if np.any(inl) else float("inf")
-        cy, cx, r = (float(v) for v in c)
-        fit = CircleFit(cy=cy, cx=cx, r=r, rms_px=rms, support=float(np.count_nonzero(inl)) / n_in,
-                        n_points=int(np.count_nonzero(inl)),
-                        strength=float(np.median(strength[inl])) if np.any(inl) else 0.0,
-                        polarity=0.0, level=float(level),
-                        strong_support=float(np.count_nonzero(inl)) / n_in)
+        cy, cx, r = fit.cy, fit.cx, fit.r
         lo, hi = r - 3.0, r + 3.0
     return fit
 
