@@ -89,9 +89,10 @@ _LINE = 128   # two cache lines: the CPU's prefetcher fetches lines in pairs
 
 def _per_pellet(n: int, columns: int, dtype: type) -> np.ndarray:
     """Zeros for ``n`` pellets, ``columns`` values each (0: one value, a 1-d
-    array), one 64-byte cache line per pellet: the threads of a sweep step
-    pellets whose state would otherwise share lines (false sharing cost a
-    third of the speed-up of two threads)."""
+    array), ``_LINE`` bytes (a pair of cache lines) per pellet: the threads
+    of a sweep step pellets whose state would otherwise share lines (on TA1,
+    spacing the random streams alone took two threads from 1.0x to 1.24x of
+    one)."""
     block = np.zeros((n, _LINE // np.dtype(dtype).itemsize), dtype)
     return block[:, 0] if columns == 0 else block[:, :columns]
 
