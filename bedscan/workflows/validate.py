@@ -109,14 +109,22 @@ def cache_name(spec: BedSpec, algorithm: str, base_seed: int, repeat: int) -> st
 
 
 def _run_jobs(jobs: list[_Job], n_workers: int, progress: Callable[[str], None] | None,
-              cache: Path | None = None) -> dict[_Key, Bed]:
+              cache: Path | None = None, windows: dict[str, float] | None = None) -> dict[_Key, Bed]:
+    """Pack (or read from ``cache``) every job, costliest first; ``progress``
+    gets one line per bed with its bulk voidage measured as the report
+    measures it: over the lowest ``windows[name]`` mm for the beds named
+    there, the whole bed below its free surface for the others."""
     order = sorted(jobs, key=lambda j: -j.cost)
     out: dict[_Key, Bed] = {}
+    windows = windows or {}
 
     def report(key: _Key, bed: Bed, what: str) -> None:
         if progress is not None:
+            w = windows.get(key[0])
+            bulk = bulk_voidage(bed, window_mm=w, empty="report").voidage
+            where = "" if w is None else f" (lowest {w:g} mm)"
             progress(f"{key[0]} {key[1]} {key[2]:g} vpd repeat {key[3]}: "
-                     f"bulk voidage {bulk_voidage(bed).voidage:.4f}, {what} [{len(out)}/{len(order)}]")
+                     f"bulk voidage{where} {bulk:.4f}, {what} [{len(out)}/{len(order)}]")
 
     todo = []
     for job in order:
@@ -302,7 +310,11 @@ def run_validation(beds: Sequence[BedSpec], *, plain: Sequence[BedSpec] = (), re
     if cache is not None:
         folder = Path(cache)
         folder.mkdir(parents=True, exist_ok=True)
-    packed = _run_jobs(list(jobs_by_key.values()), jobs, progress, folder)
+    # the report measures the paper's beds, their resolution series and their
+    # variants over the window, plain tubes over the whole bed
+    windows = ({} if window_mm is None else
+               {s.name: float(window_mm) for s in main + res_specs + [v for *_, v in variants]})
+    packed = _run_jobs(list(jobs_by_key.values()), jobs, progress, folder, windows)
 
     def repeats_of(spec: BedSpec, n: int, algs: Sequence[str] = ALGORITHMS) -> BedRepeats:
         vpd = float(spec.lattice.voxels_per_dp)

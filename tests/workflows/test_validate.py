@@ -176,3 +176,21 @@ def test_validation_cache_names_change_with_the_engine(monkeypatch):
     before = validate.cache_name(spec, "digicgp", 1, 0)
     monkeypatch.setattr(validate, "engine_digest", lambda: "0123456789abcdef")
     assert validate.cache_name(spec, "digicgp", 1, 0) != before
+
+
+def test_progress_lines_measure_each_bed_as_the_report_does():
+    """A paper bed's progress line gives its bulk voidage over the window, a
+    plain tube's over the whole bed, as the report measures them."""
+    ta1, plain = spec_from_dict(TINY_TA1), spec_from_dict(TINY_SPHERES)
+    lines = []
+    run_validation([ta1], plain=[plain], repeats=1, jobs=1, window_mm=10.0, progress=lines.append)
+    seed = repeat_seeds(3, 1)[0]
+    for spec, window in ((ta1, 10.0), (plain, None)):
+        bed = pack(spec, "digicgp", rng=seed if spec is ta1 else repeat_seeds(plain.run.seed, 1)[0])
+        whole = bulk_voidage(bed).voidage
+        windowed = bulk_voidage(bed, window_mm=10.0).voidage
+        assert abs(whole - windowed) > 5e-4        # the window matters on this bed
+        line = next(x for x in lines if x.startswith(f"{spec.name} digicgp "))
+        expected = windowed if window is not None else whole
+        where = " (lowest 10 mm)" if window is not None else ""
+        assert f"bulk voidage{where} {expected:.4f}," in line, line
