@@ -201,8 +201,11 @@ def _row_bits(lo, hi, disc, in_disc, inv_h, cx, hi_fit):
     """Bit mask, voxel count and misfit flag of a row whose chord through the
     shape is ``[lo, hi]`` (mm; empty when ``disc < 0`` or the row is outside
     the bounding disc, ``not in_disc``), branch-free."""
-    fl = min(max(math.ceil(lo * inv_h - 0.5 + cx), -1000.0), 1000.0)
-    fh = min(max(math.floor(hi * inv_h - 0.5 + cx), -1000.0), 1000.0)
+    # np.ceil / np.floor stay floats (math.ceil returns an integer, and the
+    # round trip through it takes the row loop out of vector registers); the
+    # same values, since both are clamped to +-1000 before the conversion
+    fl = min(max(np.ceil(lo * inv_h - 0.5 + cx), -1000.0), 1000.0)
+    fh = min(max(np.floor(hi * inv_h - 0.5 + cx), -1000.0), 1000.0)
     clo = np.int32(fl)
     chi = np.int32(fh)
     hit = in_disc & (disc >= 0.0) & (lo <= hi) & (clo <= chi)
