@@ -28,7 +28,6 @@ import dataclasses
 import itertools
 import json
 import functools
-import hashlib
 import logging
 import multiprocessing
 import os
@@ -44,6 +43,7 @@ import pandas as pd
 from compare import (Bed, BedscanError, __version__, atomic_path, bulk_voidage, radial_voidage,
                      to_jsonable, wall_minimum, write_bed)
 
+from ._jit import source_digest
 from ._pack import available_cores, limit_threads, pack
 from ._spec import BedSpec, spec_to_dict, spec_with
 
@@ -96,14 +96,7 @@ def engine_digest() -> str:
     Any edit of the package's source changes it (conservatively: also one
     that leaves every bed the same).
     """
-    return _source_digest(Path(__file__).parent)
-
-
-def _source_digest(folder: Path) -> str:
-    h = hashlib.sha256()
-    for path in sorted(folder.glob("*.py")):
-        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
-    return h.hexdigest()[:16]
+    return source_digest(Path(__file__).parent)
 
 
 SEED_RULE = "SeedSequence(base_seed, spawn_key=(repeat,))"

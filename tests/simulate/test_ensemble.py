@@ -191,7 +191,7 @@ def test_engine_digest_follows_every_module_of_the_engine(tmp_path):
     from pathlib import Path
 
     import simulate
-    from simulate._ensemble import _source_digest
+    from simulate._jit import source_digest as _source_digest
 
     src = Path(simulate.__file__).parent
     copy = tmp_path / "simulate"
