@@ -11,6 +11,7 @@ import pytest
 from simulate import SpecError, pack, spec_from_dict
 from simulate import _friction as F
 from simulate import _kernels as K
+from simulate._pack import _directions, _per_pellet
 from simulate._sweep import run_sweeps
 from simulate import _tapping as T
 from simulate._shapes import Sphere, box_size
@@ -48,6 +49,7 @@ def test_groove_holds_and_steep_groove_wedges():
 
 # ------------------------------------------------------------ a sphere on built obstacles
 H_MM = 0.1          # 10 voxels per 1 mm sphere
+N_SLOTS = 2
 
 
 def _grid(occ):
@@ -64,13 +66,18 @@ def _drop_sphere(grid, y, x, z_top):
     shape = Sphere(1.0)
     S = box_size(shape, H_MM)
     sp = shape.params()
-    rows = np.zeros((1, S, S), np.uint64)
-    rbox = np.zeros((1, 4), np.int64)
+    # per-pellet arrays laid out as pack lays them out (for two pellets, the
+    # second never stepped: one pellet's rows would be contiguous), so that the
+    # kernels compiled for pack serve here too (another layout compiles the
+    # whole sweep again, about 45 s)
+    rows = np.zeros((N_SLOTS, S, S), np.uint64)
+    rbox = _per_pellet(N_SLOTS, 4, np.int64)
     half = S // 2 + K.CENTRE_OFFSET
     q = np.array([1.0, 0.0, 0.0, 0.0])
     assert K.digitise_rows(shape.kind, sp, shape.template(), q, H_MM, half, half, half,
                            rows[0], rbox[0], sp[2]) > 0
-    anchor = np.array([[z_top, y, x]], np.int64)
+    anchor = _per_pellet(N_SLOTS, 3, np.int64)
+    anchor[0] = z_top, y, x
     assert K.body_free(grid, rows[0], rbox[0], z_top, y, x)
     K.body_xor(grid, rows[0], rbox[0], z_top, y, x)
     fv = np.zeros(7)
@@ -94,18 +101,22 @@ def _walk(grid, shape, rows, rbox, anchor, mu, algorithm, sweeps=1500, seed=7):
     p[K.P_MAX_SWEEPS] = sweeps
     p[K.P_ROT_CGP] = 1.0
     p[K.P_MU] = mu
-    from simulate._pack import _directions
-    one = np.zeros(1, np.int64)
     stats = np.zeros(K.N_STATS, np.int64)
-    prng = np.array([[seed, 2, 3, 4]], np.uint64)      # the pellet's own random stream
-    quat = np.array([[1.0, 0.0, 0.0, 0.0]])
+    prng = _per_pellet(N_SLOTS, 4, np.uint64)
+    prng[0] = seed, 2, 3, 4                             # the pellet's own random stream
+    quat = _per_pellet(N_SLOTS, 4, np.float64)
+    quat[0, 0] = 1.0
+    zmin = _per_pellet(N_SLOTS, 0, np.int64)
+    zmin[0] = anchor[0, 0]
+    count, guide, held = (_per_pellet(N_SLOTS, 0, np.int64) for _ in range(3))
+    force, torque = _per_pellet(N_SLOTS, 3, np.float64), _per_pellet(N_SLOTS, 3, np.float64)
+    active = np.zeros(N_SLOTS, np.int64)                # pellet 0 alone is active
     S = rows.shape[1]
     cell = S + 1                                        # the sweep's cells, as pack makes them
     ncz, ncy = (grid.shape[0] + 2 * S) // cell + 1, (grid.shape[1] + 2 * S) // cell + 1
-    run_sweeps(grid, rows, rbox, anchor, quat, anchor[:, 0].copy(), one.copy(), one.copy(),
-               np.zeros((1, 3)), np.zeros((1, 3)), one.copy(), one.copy(), 1, 0, prng, stats,
-               p, _directions(), shape.kind, shape.params(), shape.template(), sweeps, 0,
-               cell, ncz, ncy)
+    run_sweeps(grid, rows, rbox, anchor, quat, zmin, count, guide, force, torque, held, active,
+               1, 0, prng, stats, p, _directions(), shape.kind, shape.params(), shape.template(),
+               sweeps, 0, cell, ncz, ncy)
     return stats
 
 
@@ -150,7 +161,7 @@ def test_tap_lifts_a_resting_sphere_and_not_a_wedged_one():
     _, rows, rbox, anchor = _drop_sphere(grid, 6, 6, 20)
     z0 = int(anchor[0, 0])
     stats = np.zeros(K.N_STATS, np.int64)
-    held = np.zeros(1, np.int64)
+    held = _per_pellet(N_SLOTS, 0, np.int64)            # as pack lays it out (see _drop_sphere)
     assert T.tap_lift(grid, rows, rbox, anchor, held, np.zeros(1, np.int64),
                       np.array([4]), 0.5, stats) == 1
     assert int(anchor[0, 0]) == z0 + 4
