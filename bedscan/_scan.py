@@ -425,6 +425,10 @@ def scan_confidence(wall: WallFit, tubes: TubeFit, seg: _Segmented) -> dict[str,
                        "taken for packing, or the wall's outer edge taken for its inner one)")
     if q.get("band_roughness") is not None and q["band_roughness"] > 0.1:
         reasons.append(f"material outside the wall not uniform (roughness {q['band_roughness']:.2f})")
+    if q.get("stack_wall_sections"):
+        names = q["stack_wall_sections"]
+        reasons.append(f"wall of {len(names)} section(s) taken from the stack's circle, too little edge "
+                       f"of their own ({', '.join(names[:3])}{', ...' if len(names) > 3 else ''})")
     if wall.method.startswith("gradient Hough"):
         reasons.append(f"wall found by the gradient fallback ({wall.method.split('; ', 1)[-1].rstrip(')')})")
     for i, (sc, cov) in enumerate(zip(tubes.scores, tubes.coverage)):

@@ -182,10 +182,11 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
     rough = float("nan")
     still_band = None
     first_error = None
+    stack_wall: list[int] = []
     if coarse is not None:
         cy, cx, r, up, rough, method = coarse
         try:
-            fits = _fit_sections(planes, n, cy, cx, r, 4 + 2 * s, up, label, progress)
+            fits, stack_wall = _fit_sections(planes, n, cy, cx, r, 4 + 2 * s, up, label, progress)
         except ScanError as exc:  # the gradient search below may still find it
             first_error, coarse, fits = exc, None, []
     if coarse is not None:
@@ -198,7 +199,7 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
             refit = _fit_sections(planes, n, float(c2[0]), float(c2[1]), r_in, 4 + 2 * s,
                                   min(4 + 4 * s, 0.5 * band + 2), label, None, strict=False)
             if refit is not None:
-                fits = refit
+                fits, stack_wall = refit
                 method += ", moved in to where the registered sections stop changing"
                 band, r_in = _still_band(secs, fits, s)
         still_band = band
@@ -224,9 +225,19 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
             fits.append(f)
             if progress is not None:
                 progress("wall", k + 1, n)
+    flags: list[list[str]] = [[] for _ in range(n)]
+    shift_spread = 0.0
+    if stack_wall:
+        own = [k for k in range(n) if k not in stack_wall]
+        c_own = np.array([[fits[k].cy, fits[k].cx] for k in own])
+        c_mid = np.median(c_own, axis=0)
+        r_own = float(np.median([fits[k].r for k in own]))
+        shift_spread = float(np.hypot(*(c_own - c_mid).T).max())
+        for k in stack_wall:
+            fits[k] = replace(fits[k], cy=float(c_mid[0]), cx=float(c_mid[1]), r=r_own)
+            flags[k].append("wall-from-stack")
     radii = np.array([f.r for f in fits])
     r_med, r_mad = _robust(radii)
-    flags: list[list[str]] = [[] for _ in range(n)]
     r_tol = max(4.0 * r_mad, 0.5 + 0.002 * r_med)
     # the radius again, on each profile's strongest edge within 3 px of the first circles (the
     # outermost edge above the noise, which found the circle, sits a little off the edge's middle)
@@ -246,6 +257,10 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
         # then still counts beside the strong one where pellets touch the wall)
         # a slice whose own radius strayed starts from a worse centre: a wider window
         hw = 3.0 if abs(radii[k] - r_med) <= r_tol else 3.0 + abs(radii[k] - r_med)
+        if k in stack_wall:
+            # no circle of its own: the stack's circle, its centre sought on this section's
+            # strongest edges within the sections' spread of centres
+            hw = 3.0 + shift_spread
         refit = refine_edge_circle(planes[k], fits[k].cy, fits[k].cx, r_med, inner_px=hw,
                                    outer_px=hw, radius=r_med, level=fits[k].level, pick="strongest")
         if refit is not None and refit.support >= 0.5:
@@ -270,28 +285,48 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
     quality = {"support_median": float(np.median([f.support for f in fits])),
                "rms_px_median": rms_med, "radius_mad_px": r_mad,
                "band_roughness": None if not math.isfinite(rough) else rough,
-               "still_band_px": still_band}
+               "still_band_px": still_band, "stack_wall_sections": [secs.names[k] for k in stack_wall]}
     return WallFit(fits=fits, free_r=radii, radius_px=r_med, radius_mad_px=r_mad, centres=centres,
                    ref=(quantise(c_med[0]), quantise(c_med[1])), flags=flags, method=method,
                    smooth_px=smooth, quality=quality)
 
 
+STACK_WALL_MAX = 0.25
+"""Largest share of the sections whose wall may be taken from the stack's circle (the wall is one
+cylinder, still from section to section) when their own edge is too weak for a circle."""
+
+
 def _fit_sections(planes: _Planes, n: int, cy: float, cx: float, r: float, inner: float,
                   outer: float, label: Callable[[int], str], progress: ProgressFn | None,
-                  strict: bool = True) -> list[CircleFit] | None:
-    """Every section's wall circle refined from the coarse ``(cy, cx, r)``; a section without
-    one raises :class:`ScanError` (or, not ``strict``, returns None)."""
-    fits = []
+                  strict: bool = True) -> tuple[list[CircleFit], list[int]] | None:
+    """Every section's wall circle refined from the coarse ``(cy, cx, r)``, and the sections
+    without a circle of their own.
+
+    A section whose edge is too weak for a circle (pellets of the wall's grey against it, say)
+    keeps its failed fit as a placeholder, to take the stack's circle (see :func:`fit_wall`),
+    while at most :data:`STACK_WALL_MAX` of the sections, and at least
+    ``MIN_SECTIONS``, have their own; with more failing, the first such section raises
+    :class:`ScanError` (or, not ``strict``, None is returned)."""
+    fits: list[CircleFit] = []
+    weak: list[int] = []
+    first: ScanError | None = None
     for k in range(n):
         f = refine_edge_circle(planes[k], cy, cx, r, inner_px=inner, outer_px=outer)
         if f is None or f.support < 0.45 or f.rms_px > 1.5:
-            if not strict:
-                return None
-            raise _no_wall(label(k), f)
+            first = first or _no_wall(label(k), f)
+            if f is None:
+                f = CircleFit(cy=cy, cx=cx, r=r, rms_px=0.0, support=0.0, n_points=0,
+                              strength=0.0, polarity=0.0, level=0.0, strong_support=0.0)
+            weak.append(k)
         fits.append(f)
         if progress is not None:
             progress("wall", k + 1, n)
-    return fits
+    if weak and (len(weak) > STACK_WALL_MAX * n or n - len(weak) < MIN_SECTIONS):
+        if not strict:
+            return None
+        assert first is not None
+        raise first
+    return fits, weak
 
 
 def _no_wall(where: str, fit: CircleFit | None) -> ScanError:

@@ -63,3 +63,27 @@ def test_random_style_is_right_or_says_so(beds, tmp_path, seed):
     fig = scan_figures(bed, drawn, measured)
     if misses(fig):
         assert measured.provenance["confidence"]["level"] == "low", (fig, measured.provenance["confidence"])
+
+
+@pytest.fixture(scope="module")
+def bench_beds():
+    """The beds of ``benchmarks/bench_scan_styles.py`` at its default depth (8 sections 3 mm apart)."""
+    return {"TA1": procedural_bed(height_mm=24.0, slice_mm=3.0, pixel_mm=0.2, rng=2),
+            "OA2": procedural_bed(height_mm=24.0, slice_mm=3.0, pixel_mm=0.2, particle_mm=5.3, n_tubes=1, rng=3)}
+
+
+@pytest.mark.parametrize("seed, bed_name, section", [(1042, "TA1", "section_004.jpg"),
+                                                      (1045, "OA2", "section_006.jpg")])
+def test_a_section_without_its_own_wall_edge_takes_the_stacks_circle(bench_beds, tmp_path, seed,
+                                                                      bed_name, section):
+    # these styles' pellets hide the wall's edge on one section (a third of the circle has an
+    # edge): the wall is one still cylinder, so that section takes the stack's circle, re-centred
+    # on what edge it has, and the scan says so instead of refusing the stack
+    bed = bench_beds[bed_name]
+    drawn, measured = _run(bed, tmp_path, "random", seed)
+    fig = scan_figures(bed, drawn, measured)
+    assert not misses(fig), fig
+    prov = measured.provenance
+    assert [s["file"] for s in prov["slices"] if "wall-from-stack" in s["flags"]] == [section]
+    assert prov["confidence"]["level"] == "low"
+    assert any(section in r and "stack's circle" in r for r in prov["confidence"]["reasons"])
