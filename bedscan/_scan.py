@@ -441,6 +441,9 @@ def scan_confidence(wall: WallFit, tubes: TubeFit, seg: _Segmented) -> dict[str,
         nxt = tubes.candidates[len(tubes.ref)]
         if nxt >= 0.3:
             reasons.append(f"a further tube-like still disc scores {nxt:.2f}")
+    for sc, share in tubes.set_aside:
+        reasons.append(f"a further tube-like still disc (score {sc:.2f}) set aside: followed on only "
+                       f"{100 * share:.0f}% of the sections")
     if seg.separation < 4.0:
         reasons.append(f"phases poorly separated (Fisher ratio {seg.separation:.1f})")
     overlap, gap = split_checks(seg.records)

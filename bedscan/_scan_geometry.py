@@ -35,6 +35,11 @@ GEOMETRY_FORMAT = "bedscan-scan-geometry/1"
 TUBE_SCORE_MIN = 0.15
 """Smallest score of a tube (edge coverage x (1 - stillness) x symmetry; see ``StillDisc``)."""
 
+FOLLOWED_MIN = 0.9
+"""With more tube-like still discs than the tubes given, the smallest share of the sections on
+which a tube must be followed: found by template matching within the search window, with an edge
+circle of the tube's radius there (see ``_follow_tube``)."""
+
 ROUGHNESS_MAX = 0.1
 """Largest band roughness (over the phase contrast) of the material just outside the inner wall."""
 
@@ -104,6 +109,9 @@ class TubeFit:
     counted: str
     lost: list[int] = field(default_factory=list)
     """Per tube: the sections on which template matching lost it."""
+    set_aside: list[tuple[float, float]] = field(default_factory=list)
+    """Still discs scored as tubes but set aside, with the count given, for not being followed on
+    every section: (score, share of the sections on which they were)."""
 
 
 def _scale_of(shape: tuple[int, int]) -> int:
@@ -414,6 +422,8 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
     listing = "no still disc of that size" if not cands else ", ".join(
         f"score {c.score:.2f} (edge {100 * c.coverage:.0f}%, still {c.stillness:.2f}, "
         f"same {c.constancy:.2f}, round {c.symmetry:.2f})" for c in cands[:(want + 1)])
+    followed: dict[int, tuple[tuple[np.ndarray, np.ndarray], float]] = {}
+    set_aside: list[tuple[float, float]] = []
     if n_tubes is None:
         # a tube is a clear still disc: at least 0.6 of the best one's score
         chosen = [c for c in strong if c.score >= 0.6 * strong[0].score] if strong else []
@@ -428,17 +438,32 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
         extra = [c for c in strong[n_tubes:] if c.score >= 0.8 * strong[n_tubes - 1].score] \
             if n_tubes else strong
         if extra:
-            raise ScanError(
-                f"{where}: expected {n_tubes} tube(s) of {tube_mm:g} mm, found {len(strong)} "
-                f"still discs of that size (scores {', '.join(f'{c.score:.2f}' for c in strong)}); "
-                f"check --tubes")
+            # more still discs than tubes: a tube is the same on every section, so it is
+            # followed (template match, and its ring at the known radius) on every one; a place
+            # that pellets happen to cover on every section of a short stack is not
+            for c in strong:
+                ringed: list[bool] = []
+                followed[id(c)] = (_follow_tube(secs, wall, c.cy, c.cx, tube_r, ringed), sum(ringed) / n)
+            kept = [c for c in strong if followed[id(c)][1] >= FOLLOWED_MIN]
+            extra = [c for c in kept[n_tubes:] if c.score >= 0.8 * kept[n_tubes - 1].score] \
+                if len(kept) >= n_tubes else kept
+            if len(kept) < n_tubes or extra:
+                raise ScanError(
+                    f"{where}: expected {n_tubes} tube(s) of {tube_mm:g} mm, found {len(strong)} "
+                    f"still discs of that size (scores {', '.join(f'{c.score:.2f}' for c in strong)}; "
+                    f"{len(kept)} followed on {100 * FOLLOWED_MIN:.0f}% of the sections); check --tubes")
+            set_aside = [(c.score, followed[id(c)][1]) for c in strong if c not in kept]
+            strong = kept
         chosen = strong[:n_tubes]
         counted = "given"
     nt = len(chosen)
     per = np.full((n, nt, 2), np.nan)
     cover = np.zeros((n, nt))
     for i, cd in enumerate(chosen):
-        per[:, i], cover[:, i] = _follow_tube(secs, wall, cd.cy, cd.cx, tube_r)
+        if id(cd) in followed:
+            per[:, i], cover[:, i] = followed[id(cd)][0]
+        else:
+            per[:, i], cover[:, i] = _follow_tube(secs, wall, cd.cy, cd.cx, tube_r)
     rotations = np.zeros(n)
     tubes_ref = [(c.cy, c.cx) for c in chosen]
     if nt:
@@ -476,7 +501,7 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
     return TubeFit(ref=tubes_ref, radius_px=tube_r, per_slice=per, rotations=rotations,
                    scores=[c.score for c in chosen], coverage=[c.coverage for c in chosen],
                    lost=[int(np.count_nonzero(~np.isfinite(per[:, i, 0]))) for i in range(nt)],
-                   candidates=scores, counted=counted)
+                   candidates=scores, counted=counted, set_aside=set_aside)
 
 
 def _symmetric_centre(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: float
@@ -520,8 +545,8 @@ def _symmetric_centre(secs: Sections, wall: WallFit, cy: float, cx: float, tube_
     return cy, cx, 1.0 - mismatch / max(2.0 * var, 1e-12)
 
 
-def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: float
-                 ) -> tuple[np.ndarray, np.ndarray]:
+def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: float,
+                 ringed: list[bool] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The tube at ``(cy, cx)`` (registered frame) on every section, by template matching.
 
     A tube looks the same on every section (hollow ring, rod or hole), so its
@@ -530,7 +555,9 @@ def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: fl
     beyond, sub-pixel by a parabola) within a few pixels of where the wall
     registration puts it. Returns the centres (NaN where the match is poor)
     and a match quality per section (the share of the template's variance
-    the match leaves unexplained, as ``1 - residual / variance``).
+    the match leaves unexplained, as ``1 - residual / variance``). ``ringed``,
+    if given, gets one entry per section the match did not lose: whether an
+    edge circle of the tube's radius held there.
     """
     n = len(secs)
     h, w = secs.shape
@@ -575,8 +602,11 @@ def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: fl
                                n_angles=180, passes=1, smooth_px=1.0)
         if f is not None:
             f = replace(f, cy=f.cy + c0y, cx=f.cx + c0x)
-        if f is not None and f.support >= 0.7 and f.rms_px <= 0.8 and math.hypot(f.cy - py, f.cx - px) <= 1.0:
+        held = f is not None and f.support >= 0.7 and f.rms_px <= 0.8 and math.hypot(f.cy - py, f.cx - px) <= 1.0
+        if held:
             py, px = f.cy, f.cx
+        if ringed is not None:
+            ringed.append(held)
         pos[k] = (py, px)
     return pos, qual
 

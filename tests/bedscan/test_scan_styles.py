@@ -87,3 +87,16 @@ def test_a_section_without_its_own_wall_edge_takes_the_stacks_circle(bench_beds,
     assert [s["file"] for s in prov["slices"] if "wall-from-stack" in s["flags"]] == [section]
     assert prov["confidence"]["level"] == "low"
     assert any(section in r and "stack's circle" in r for r in prov["confidence"]["reasons"])
+
+
+@pytest.mark.parametrize("seed", [1030, 1062])
+def test_a_place_pellets_cover_on_every_section_is_not_taken_for_a_tube(bench_beds, tmp_path, seed):
+    # 24 mm of this bed has pellets over one place near the wall on all eight sections, still
+    # enough to score as a fourth tube; it is not followed on every section as the tubes are
+    bed = bench_beds["TA1"]
+    drawn, measured = _run(bed, tmp_path, "random", seed)
+    fig = scan_figures(bed, drawn, measured)
+    assert not misses(fig), fig
+    assert len(measured.inserts_mm) == 3
+    reasons = measured.provenance["confidence"]["reasons"]
+    assert any(r.startswith("a further tube-like still disc") and "set aside" in r for r in reasons)
