@@ -3,8 +3,11 @@
 :func:`fit_wall` finds the inner wall as the boundary of the packing (see
 :mod:`bedscan._stackgeom` for why: the packing changes from section to
 section, the container does not), calibrates nothing itself and returns the
-per-slice circles; :func:`fit_tubes` finds the tubes as still discs of the
-known diameter and follows them on every section (for the rotation);
+per-slice circles (a section whose own edge is too weak for a circle takes
+the stack's, flagged, while at most a quarter do); :func:`fit_tubes` finds
+the tubes as still discs of the known diameter and follows them on every
+section (for the rotation; with the count given, being followed on every
+section also settles a count the still-disc scores leave open, and says so);
 :func:`geometry_record` and :func:`read_geometry` write and read the fitted
 geometry as JSON, so a user can correct a fit by hand and scan again.
 """
