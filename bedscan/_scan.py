@@ -441,9 +441,6 @@ def scan_confidence(wall: WallFit, tubes: TubeFit, seg: _Segmented) -> dict[str,
         nxt = tubes.candidates[len(tubes.ref)]
         if nxt >= 0.3:
             reasons.append(f"a further tube-like still disc scores {nxt:.2f}")
-    for still, same, cov in tubes.rescued:
-        reasons.append(f"a tube taken for being followed on every section, though its inside changes "
-                       f"(still {still:.2f}, same {same:.2f}, edge {100 * cov:.0f}%)")
     for sc, share in tubes.set_aside:
         reasons.append(f"a further tube-like still disc (score {sc:.2f}) set aside: followed on only "
                        f"{100 * share:.0f}% of the sections")

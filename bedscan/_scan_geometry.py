@@ -26,8 +26,7 @@ import numpy as np
 
 from ._geometry import CircleFit, coarse_wall, noise_sigma, refine_circle
 from ._load import ScanError, Sections
-from ._stackgeom import (CONSTANCY_MAX, _colour_gradient, COVERAGE_MIN, MIN_SECTIONS, STILLNESS_MAX, SYMMETRY_MIN,
-                         band_roughness,
+from ._stackgeom import (CONSTANCY_MAX, _colour_gradient, COVERAGE_MIN, MIN_SECTIONS, STILLNESS_MAX, band_roughness,
                          StillDisc, change_map, edge_planes, measure_disc, packing_circle, refine_edge_circle,
                          still_discs, wall_steps)
 
@@ -43,9 +42,6 @@ FOLLOWED_MIN = 0.9
 """With more tube-like still discs than the tubes given, the smallest share of the sections on
 which a tube must be followed: found by template matching within the search window, with an edge
 circle of the tube's radius there (see ``_follow_tube``)."""
-
-NEAR_COVERAGE_MIN, NEAR_STILLNESS_MAX, NEAR_CONSTANCY_MAX = 0.5, 0.6, 1.0
-"""The looser gates of a near miss that may still be a tube if it is followed on every section."""
 
 ROUGHNESS_MAX = 0.1
 """Largest band roughness (over the phase contrast) of the material just outside the inner wall."""
@@ -119,9 +115,6 @@ class TubeFit:
     set_aside: list[tuple[float, float]] = field(default_factory=list)
     """Still discs scored as tubes but set aside, with the count given, for not being followed on
     every section: (score, share of the sections on which they were)."""
-    rescued: list[tuple[float, float, float]] = field(default_factory=list)
-    """Tubes taken, with the count given, from near misses of the still-disc gates for being
-    followed on every section: (stillness, constancy, edge coverage) of each."""
 
 
 def _scale_of(shape: tuple[int, int]) -> int:
@@ -434,27 +427,11 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
         f"same {c.constancy:.2f}, round {c.symmetry:.2f})" for c in cands[:(want + 1)])
     followed: dict[int, tuple[tuple[np.ndarray, np.ndarray], float]] = {}
     set_aside: list[tuple[float, float]] = []
-    rescued: list[tuple[float, float, float]] = []
     if n_tubes is None:
         # a tube is a clear still disc: at least 0.6 of the best one's score
         chosen = [c for c in strong if c.score >= 0.6 * strong[0].score] if strong else []
         counted = f"counted: {len(chosen)}"
     else:
-        if len(strong) < n_tubes:
-            # near misses whose inside changes more than a tube's should (marks of the cut on
-            # the tube's face, light that differs from section to section, a low phase contrast
-            # to measure the change against) but which are round, ringed and the same tube on
-            # every section: they make up the count when exactly the missing number are
-            near = [c for c in cands if not (c.ok and c.score >= TUBE_SCORE_MIN)
-                    and c.coverage >= NEAR_COVERAGE_MIN and c.symmetry >= SYMMETRY_MIN
-                    and c.stillness <= NEAR_STILLNESS_MAX and c.constancy <= NEAR_CONSTANCY_MAX]
-            for c in near:
-                ringed: list[bool] = []
-                followed[id(c)] = (_follow_tube(secs, wall, c.cy, c.cx, tube_r, ringed), sum(ringed) / n)
-            held = [c for c in near if followed[id(c)][1] >= FOLLOWED_MIN]
-            if len(strong) + len(held) == n_tubes:
-                rescued = [(c.stillness, c.constancy, c.coverage) for c in held]
-                strong = strong + held
         if len(strong) < n_tubes:
             raise ScanError(
                 f"{where}: expected {n_tubes} tube(s) of {tube_mm:g} mm, found {len(strong)} "
@@ -527,7 +504,7 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
     return TubeFit(ref=tubes_ref, radius_px=tube_r, per_slice=per, rotations=rotations,
                    scores=[c.score for c in chosen], coverage=[c.coverage for c in chosen],
                    lost=[int(np.count_nonzero(~np.isfinite(per[:, i, 0]))) for i in range(nt)],
-                   candidates=scores, counted=counted, set_aside=set_aside, rescued=rescued)
+                   candidates=scores, counted=counted, set_aside=set_aside)
 
 
 def _symmetric_centre(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: float

@@ -100,18 +100,3 @@ def test_a_place_pellets_cover_on_every_section_is_not_taken_for_a_tube(bench_be
     assert len(measured.inserts_mm) == 3
     reasons = measured.provenance["confidence"]["reasons"]
     assert any(r.startswith("a further tube-like still disc") and "set aside" in r for r in reasons)
-
-
-def test_a_tube_whose_face_changes_is_taken_for_being_followed_on_every_section(bench_beds, tmp_path):
-    # seed 1051: a rod with cut marks on its face and a low phase contrast, so its inside changes
-    # (0.48 of the packing's change; 0.84 on the worst section) past the still-disc gates; it is
-    # round, ringed and matched on all eight sections: it makes up the count, and is flagged
-    bed = bench_beds["OA2"]
-    drawn, measured = _run(bed, tmp_path, "random", 1051)
-    fig = scan_figures(bed, drawn, measured)
-    assert len(measured.inserts_mm) == 1
-    assert fig["tube_centre_mm"] <= 0.5, fig
-    assert fig["wall_centre_px"] <= 0.5 and fig["pixel_size_pct"] <= 0.3, fig
-    assert measured.provenance["confidence"]["level"] == "low"
-    assert any(r.startswith("a tube taken for being followed on every section")
-               for r in measured.provenance["confidence"]["reasons"])
