@@ -28,7 +28,7 @@ from ._geometry import CircleFit, coarse_wall, noise_sigma, refine_circle
 from ._load import ScanError, Sections
 from ._stackgeom import (CONSTANCY_MAX, _colour_gradient, COVERAGE_MIN, MIN_SECTIONS, STILLNESS_MAX, band_roughness,
                          StillDisc, change_map, edge_planes, measure_disc, packing_circle, refine_edge_circle,
-                         still_discs, wall_steps)
+                         still_discs, wall_steps, _mean_patch, _subpixel_min)
 
 __all__ = ["WallFit", "TubeFit", "fit_wall", "fit_tubes", "geometry_record", "read_geometry",
            "GEOMETRY_FORMAT", "TUBE_SCORE_MIN", "ROUGHNESS_MAX", "STILL_BAND_MAX"]
@@ -244,6 +244,7 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
         c_mid = np.median(c_own, axis=0)
         r_own = float(np.median([fits[k].r for k in own]))
         shift_spread = float(np.hypot(*(c_own - c_mid).T).max())
+        own_fail = {k: fits[k] for k in stack_wall}
         for k in stack_wall:
             fits[k] = replace(fits[k], cy=float(c_mid[0]), cx=float(c_mid[1]), r=r_own)
             flags[k].append("wall-from-stack")
@@ -274,6 +275,9 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
             hw = 3.0 + shift_spread
         refit = refine_edge_circle(planes[k], fits[k].cy, fits[k].cx, r_med, inner_px=hw,
                                    outer_px=hw, radius=r_med, level=fits[k].level, pick="strongest")
+        if k in stack_wall and (refit is None or refit.support < 0.7):
+            # the known circle must show on most of its length: else no wall on this section
+            raise _no_wall(label(k), own_fail[k])
         if refit is not None and refit.support >= 0.5:
             fits[k] = refit
         else:
@@ -311,13 +315,9 @@ def _fit_sections(planes: _Planes, n: int, cy: float, cx: float, r: float, inner
                   outer: float, label: Callable[[int], str], progress: ProgressFn | None,
                   strict: bool = True) -> tuple[list[CircleFit], list[int]] | None:
     """Every section's wall circle refined from the coarse ``(cy, cx, r)``, and the sections
-    without a circle of their own.
-
-    A section whose edge is too weak for a circle (pellets of the wall's grey against it, say)
-    keeps its failed fit as a placeholder, to take the stack's circle (see :func:`fit_wall`),
-    while at most :data:`STACK_WALL_MAX` of the sections, and at least
-    ``MIN_SECTIONS``, have their own; with more failing, the first such section raises
-    :class:`ScanError` (or, not ``strict``, None is returned)."""
+    whose edge is too weak for a circle (their failed fit kept, to take the stack's circle), while
+    at most :data:`STACK_WALL_MAX` of them fail and ``MIN_SECTIONS`` do not; else the first
+    failing section raises :class:`ScanError` (or, not ``strict``, None is returned)."""
     fits: list[CircleFit] = []
     weak: list[int] = []
     first: ScanError | None = None
@@ -612,33 +612,6 @@ def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: fl
             ringed.append(held)
         pos[k] = (py, px)
     return pos, qual
-
-
-def _mean_patch(secs: Sections, wall: WallFit, cy: float, cx: float, half: int) -> np.ndarray:
-    """Median over the sections (at most 15, spread over the stack) of the patch about
-    ``(cy, cx)`` (registered frame), float32."""
-    patches = []
-    for k in np.unique(np.linspace(0, len(secs) - 1, min(len(secs), 15)).round().astype(int)):
-        sy, sx = cy - wall.ref[0] + wall.centres[k, 0], cx - wall.ref[1] + wall.centres[k, 1]
-        m = np.float32([[1, 0, sx - half], [0, 1, sy - half]])
-        patches.append(cv2.warpAffine(np.asarray(secs.images[k], np.float32), m, (2 * half + 1, 2 * half + 1),
-                                      flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                                      borderMode=cv2.BORDER_REPLICATE))
-    return np.median(np.stack(patches), axis=0).astype(np.float32)
-
-
-def _subpixel_min(res: np.ndarray) -> tuple[float, float]:
-    """Position of the minimum of a match surface, refined by a parabola on each axis."""
-    j, i = np.unravel_index(int(np.argmin(res)), res.shape)
-    best = float(res[j, i])
-    fy = fx = 0.0
-    if 0 < j < res.shape[0] - 1:
-        den = res[j - 1, i] - 2 * best + res[j + 1, i]
-        fy = float(np.clip(0.5 * (res[j - 1, i] - res[j + 1, i]) / den, -0.5, 0.5)) if den > 0 else 0.0
-    if 0 < i < res.shape[1] - 1:
-        den = res[j, i - 1] - 2 * best + res[j, i + 1]
-        fx = float(np.clip(0.5 * (res[j, i - 1] - res[j, i + 1]) / den, -0.5, 0.5)) if den > 0 else 0.0
-    return j + fy, i + fx
 
 
 def geometry_record(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: float,

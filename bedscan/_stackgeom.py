@@ -501,3 +501,30 @@ def measure_disc(maps: DiscMaps, cy: float, cx: float, tube_r: float, symmetry: 
     score = coverage * max(0.0, 1.0 - stillness) * max(symmetry, 0.0) if ok else 0.0
     return StillDisc(cy=cy, cx=cx, score=score, coverage=coverage, stillness=stillness,
                      constancy=constancy, symmetry=symmetry, ok=ok)
+
+
+def _mean_patch(secs, wall, cy: float, cx: float, half: int) -> np.ndarray:
+    """Median over the sections (at most 15, spread over the stack) of the patch about
+    ``(cy, cx)`` (registered frame), float32."""
+    patches = []
+    for k in np.unique(np.linspace(0, len(secs) - 1, min(len(secs), 15)).round().astype(int)):
+        sy, sx = cy - wall.ref[0] + wall.centres[k, 0], cx - wall.ref[1] + wall.centres[k, 1]
+        m = np.float32([[1, 0, sx - half], [0, 1, sy - half]])
+        patches.append(cv2.warpAffine(np.asarray(secs.images[k], np.float32), m, (2 * half + 1, 2 * half + 1),
+                                      flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                      borderMode=cv2.BORDER_REPLICATE))
+    return np.median(np.stack(patches), axis=0).astype(np.float32)
+
+
+def _subpixel_min(res: np.ndarray) -> tuple[float, float]:
+    """Position of the minimum of a match surface, refined by a parabola on each axis."""
+    j, i = np.unravel_index(int(np.argmin(res)), res.shape)
+    best = float(res[j, i])
+    fy = fx = 0.0
+    if 0 < j < res.shape[0] - 1:
+        den = res[j - 1, i] - 2 * best + res[j + 1, i]
+        fy = float(np.clip(0.5 * (res[j - 1, i] - res[j + 1, i]) / den, -0.5, 0.5)) if den > 0 else 0.0
+    if 0 < i < res.shape[1] - 1:
+        den = res[j, i - 1] - 2 * best + res[j, i + 1]
+        fx = float(np.clip(0.5 * (res[j, i - 1] - res[j, i + 1]) / den, -0.5, 0.5)) if den > 0 else 0.0
+    return j + fy, i + fx
