@@ -425,6 +425,10 @@ def scan_confidence(wall: WallFit, tubes: TubeFit, seg: _Segmented) -> dict[str,
                        "taken for packing, or the wall's outer edge taken for its inner one)")
     if q.get("band_roughness") is not None and q["band_roughness"] > 0.1:
         reasons.append(f"material outside the wall not uniform (roughness {q['band_roughness']:.2f})")
+    if q.get("stack_wall_sections"):
+        names = q["stack_wall_sections"]
+        reasons.append(f"wall of {len(names)} section(s) taken from the stack's circle, too little edge "
+                       f"of their own ({', '.join(names[:3])}{', ...' if len(names) > 3 else ''})")
     if wall.method.startswith("gradient Hough"):
         reasons.append(f"wall found by the gradient fallback ({wall.method.split('; ', 1)[-1].rstrip(')')})")
     for i, (sc, cov) in enumerate(zip(tubes.scores, tubes.coverage)):
@@ -437,6 +441,9 @@ def scan_confidence(wall: WallFit, tubes: TubeFit, seg: _Segmented) -> dict[str,
         nxt = tubes.candidates[len(tubes.ref)]
         if nxt >= 0.3:
             reasons.append(f"a further tube-like still disc scores {nxt:.2f}")
+    for sc, share in tubes.set_aside:
+        reasons.append(f"a further tube-like still disc (score {sc:.2f}) set aside: followed on only "
+                       f"{100 * share:.0f}% of the sections")
     if seg.separation < 4.0:
         reasons.append(f"phases poorly separated (Fisher ratio {seg.separation:.1f})")
     overlap, gap = split_checks(seg.records)

@@ -3,8 +3,11 @@
 :func:`fit_wall` finds the inner wall as the boundary of the packing (see
 :mod:`bedscan._stackgeom` for why: the packing changes from section to
 section, the container does not), calibrates nothing itself and returns the
-per-slice circles; :func:`fit_tubes` finds the tubes as still discs of the
-known diameter and follows them on every section (for the rotation);
+per-slice circles (a section whose own edge is too weak for a circle takes
+the stack's, flagged, while at most a quarter do); :func:`fit_tubes` finds
+the tubes as still discs of the known diameter and follows them on every
+section (for the rotation; with the count given, being followed on every
+section also settles a count the still-disc scores leave open, and says so);
 :func:`geometry_record` and :func:`read_geometry` write and read the fitted
 geometry as JSON, so a user can correct a fit by hand and scan again.
 """
@@ -25,7 +28,7 @@ from ._geometry import CircleFit, coarse_wall, noise_sigma, refine_circle
 from ._load import ScanError, Sections
 from ._stackgeom import (CONSTANCY_MAX, _colour_gradient, COVERAGE_MIN, MIN_SECTIONS, STILLNESS_MAX, band_roughness,
                          StillDisc, change_map, edge_planes, measure_disc, packing_circle, refine_edge_circle,
-                         still_discs, wall_steps)
+                         still_discs, wall_steps, _mean_patch, _subpixel_min)
 
 __all__ = ["WallFit", "TubeFit", "fit_wall", "fit_tubes", "geometry_record", "read_geometry",
            "GEOMETRY_FORMAT", "TUBE_SCORE_MIN", "ROUGHNESS_MAX", "STILL_BAND_MAX"]
@@ -34,6 +37,11 @@ GEOMETRY_FORMAT = "bedscan-scan-geometry/1"
 
 TUBE_SCORE_MIN = 0.15
 """Smallest score of a tube (edge coverage x (1 - stillness) x symmetry; see ``StillDisc``)."""
+
+FOLLOWED_MIN = 0.9
+"""With more tube-like still discs than the tubes given, the smallest share of the sections on
+which a tube must be followed: found by template matching within the search window, with an edge
+circle of the tube's radius there (see ``_follow_tube``)."""
 
 ROUGHNESS_MAX = 0.1
 """Largest band roughness (over the phase contrast) of the material just outside the inner wall."""
@@ -104,6 +112,9 @@ class TubeFit:
     counted: str
     lost: list[int] = field(default_factory=list)
     """Per tube: the sections on which template matching lost it."""
+    set_aside: list[tuple[float, float]] = field(default_factory=list)
+    """Still discs scored as tubes but set aside, with the count given, for not being followed on
+    every section: (score, share of the sections on which they were)."""
 
 
 def _scale_of(shape: tuple[int, int]) -> int:
@@ -182,10 +193,11 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
     rough = float("nan")
     still_band = None
     first_error = None
+    stack_wall: list[int] = []
     if coarse is not None:
         cy, cx, r, up, rough, method = coarse
         try:
-            fits = _fit_sections(planes, n, cy, cx, r, 4 + 2 * s, up, label, progress)
+            fits, stack_wall = _fit_sections(planes, n, cy, cx, r, 4 + 2 * s, up, label, progress)
         except ScanError as exc:  # the gradient search below may still find it
             first_error, coarse, fits = exc, None, []
     if coarse is not None:
@@ -198,7 +210,7 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
             refit = _fit_sections(planes, n, float(c2[0]), float(c2[1]), r_in, 4 + 2 * s,
                                   min(4 + 4 * s, 0.5 * band + 2), label, None, strict=False)
             if refit is not None:
-                fits = refit
+                fits, stack_wall = refit
                 method += ", moved in to where the registered sections stop changing"
                 band, r_in = _still_band(secs, fits, s)
         still_band = band
@@ -224,9 +236,20 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
             fits.append(f)
             if progress is not None:
                 progress("wall", k + 1, n)
+    flags: list[list[str]] = [[] for _ in range(n)]
+    shift_spread = 0.0
+    if stack_wall:
+        own = [k for k in range(n) if k not in stack_wall]
+        c_own = np.array([[fits[k].cy, fits[k].cx] for k in own])
+        c_mid = np.median(c_own, axis=0)
+        r_own = float(np.median([fits[k].r for k in own]))
+        shift_spread = float(np.hypot(*(c_own - c_mid).T).max())
+        own_fail = {k: fits[k] for k in stack_wall}
+        for k in stack_wall:
+            fits[k] = replace(fits[k], cy=float(c_mid[0]), cx=float(c_mid[1]), r=r_own)
+            flags[k].append("wall-from-stack")
     radii = np.array([f.r for f in fits])
     r_med, r_mad = _robust(radii)
-    flags: list[list[str]] = [[] for _ in range(n)]
     r_tol = max(4.0 * r_mad, 0.5 + 0.002 * r_med)
     # the radius again, on each profile's strongest edge within 3 px of the first circles (the
     # outermost edge above the noise, which found the circle, sits a little off the edge's middle)
@@ -246,8 +269,15 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
         # then still counts beside the strong one where pellets touch the wall)
         # a slice whose own radius strayed starts from a worse centre: a wider window
         hw = 3.0 if abs(radii[k] - r_med) <= r_tol else 3.0 + abs(radii[k] - r_med)
+        if k in stack_wall:
+            # no circle of its own: the stack's circle, its centre sought on this section's
+            # strongest edges within the sections' spread of centres
+            hw = 3.0 + shift_spread
         refit = refine_edge_circle(planes[k], fits[k].cy, fits[k].cx, r_med, inner_px=hw,
                                    outer_px=hw, radius=r_med, level=fits[k].level, pick="strongest")
+        if k in stack_wall and (refit is None or refit.support < 0.7):
+            # the known circle must show on most of its length: else no wall on this section
+            raise _no_wall(label(k), own_fail[k])
         if refit is not None and refit.support >= 0.5:
             fits[k] = refit
         else:
@@ -270,28 +300,44 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
     quality = {"support_median": float(np.median([f.support for f in fits])),
                "rms_px_median": rms_med, "radius_mad_px": r_mad,
                "band_roughness": None if not math.isfinite(rough) else rough,
-               "still_band_px": still_band}
+               "still_band_px": still_band, "stack_wall_sections": [secs.names[k] for k in stack_wall]}
     return WallFit(fits=fits, free_r=radii, radius_px=r_med, radius_mad_px=r_mad, centres=centres,
                    ref=(quantise(c_med[0]), quantise(c_med[1])), flags=flags, method=method,
                    smooth_px=smooth, quality=quality)
 
 
+STACK_WALL_MAX = 0.25
+"""Largest share of the sections whose wall may be taken from the stack's circle (the wall is one
+cylinder, still from section to section) when their own edge is too weak for a circle."""
+
+
 def _fit_sections(planes: _Planes, n: int, cy: float, cx: float, r: float, inner: float,
                   outer: float, label: Callable[[int], str], progress: ProgressFn | None,
-                  strict: bool = True) -> list[CircleFit] | None:
-    """Every section's wall circle refined from the coarse ``(cy, cx, r)``; a section without
-    one raises :class:`ScanError` (or, not ``strict``, returns None)."""
-    fits = []
+                  strict: bool = True) -> tuple[list[CircleFit], list[int]] | None:
+    """Every section's wall circle refined from the coarse ``(cy, cx, r)``, and the sections
+    whose edge is too weak for a circle (their failed fit kept, to take the stack's circle), while
+    at most :data:`STACK_WALL_MAX` of them fail and ``MIN_SECTIONS`` do not; else the first
+    failing section raises :class:`ScanError` (or, not ``strict``, None is returned)."""
+    fits: list[CircleFit] = []
+    weak: list[int] = []
+    first: ScanError | None = None
     for k in range(n):
         f = refine_edge_circle(planes[k], cy, cx, r, inner_px=inner, outer_px=outer)
         if f is None or f.support < 0.45 or f.rms_px > 1.5:
-            if not strict:
-                return None
-            raise _no_wall(label(k), f)
+            first = first or _no_wall(label(k), f)
+            if f is None:
+                f = CircleFit(cy=cy, cx=cx, r=r, rms_px=0.0, support=0.0, n_points=0,
+                              strength=0.0, polarity=0.0, level=0.0, strong_support=0.0)
+            weak.append(k)
         fits.append(f)
         if progress is not None:
             progress("wall", k + 1, n)
-    return fits
+    if weak and (len(weak) > STACK_WALL_MAX * n or n - len(weak) < MIN_SECTIONS):
+        if not strict:
+            return None
+        assert first is not None
+        raise first
+    return fits, weak
 
 
 def _no_wall(where: str, fit: CircleFit | None) -> ScanError:
@@ -379,6 +425,8 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
     listing = "no still disc of that size" if not cands else ", ".join(
         f"score {c.score:.2f} (edge {100 * c.coverage:.0f}%, still {c.stillness:.2f}, "
         f"same {c.constancy:.2f}, round {c.symmetry:.2f})" for c in cands[:(want + 1)])
+    followed: dict[int, tuple[tuple[np.ndarray, np.ndarray], float]] = {}
+    set_aside: list[tuple[float, float]] = []
     if n_tubes is None:
         # a tube is a clear still disc: at least 0.6 of the best one's score
         chosen = [c for c in strong if c.score >= 0.6 * strong[0].score] if strong else []
@@ -393,17 +441,32 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
         extra = [c for c in strong[n_tubes:] if c.score >= 0.8 * strong[n_tubes - 1].score] \
             if n_tubes else strong
         if extra:
-            raise ScanError(
-                f"{where}: expected {n_tubes} tube(s) of {tube_mm:g} mm, found {len(strong)} "
-                f"still discs of that size (scores {', '.join(f'{c.score:.2f}' for c in strong)}); "
-                f"check --tubes")
+            # more still discs than tubes: a tube is the same on every section, so it is
+            # followed (template match, and its ring at the known radius) on every one; a place
+            # that pellets happen to cover on every section of a short stack is not
+            for c in strong:
+                ringed: list[bool] = []
+                followed[id(c)] = (_follow_tube(secs, wall, c.cy, c.cx, tube_r, ringed), sum(ringed) / n)
+            kept = [c for c in strong if followed[id(c)][1] >= FOLLOWED_MIN]
+            extra = [c for c in kept[n_tubes:] if c.score >= 0.8 * kept[n_tubes - 1].score] \
+                if len(kept) >= n_tubes else kept
+            if len(kept) < n_tubes or extra:
+                raise ScanError(
+                    f"{where}: expected {n_tubes} tube(s) of {tube_mm:g} mm, found {len(strong)} "
+                    f"still discs of that size (scores {', '.join(f'{c.score:.2f}' for c in strong)}; "
+                    f"{len(kept)} followed on {100 * FOLLOWED_MIN:.0f}% of the sections); check --tubes")
+            set_aside = [(c.score, followed[id(c)][1]) for c in strong if c not in kept]
+            strong = kept
         chosen = strong[:n_tubes]
         counted = "given"
     nt = len(chosen)
     per = np.full((n, nt, 2), np.nan)
     cover = np.zeros((n, nt))
     for i, cd in enumerate(chosen):
-        per[:, i], cover[:, i] = _follow_tube(secs, wall, cd.cy, cd.cx, tube_r)
+        if id(cd) in followed:
+            per[:, i], cover[:, i] = followed[id(cd)][0]
+        else:
+            per[:, i], cover[:, i] = _follow_tube(secs, wall, cd.cy, cd.cx, tube_r)
     rotations = np.zeros(n)
     tubes_ref = [(c.cy, c.cx) for c in chosen]
     if nt:
@@ -441,7 +504,7 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
     return TubeFit(ref=tubes_ref, radius_px=tube_r, per_slice=per, rotations=rotations,
                    scores=[c.score for c in chosen], coverage=[c.coverage for c in chosen],
                    lost=[int(np.count_nonzero(~np.isfinite(per[:, i, 0]))) for i in range(nt)],
-                   candidates=scores, counted=counted)
+                   candidates=scores, counted=counted, set_aside=set_aside)
 
 
 def _symmetric_centre(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: float
@@ -485,8 +548,8 @@ def _symmetric_centre(secs: Sections, wall: WallFit, cy: float, cx: float, tube_
     return cy, cx, 1.0 - mismatch / max(2.0 * var, 1e-12)
 
 
-def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: float
-                 ) -> tuple[np.ndarray, np.ndarray]:
+def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: float,
+                 ringed: list[bool] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The tube at ``(cy, cx)`` (registered frame) on every section, by template matching.
 
     A tube looks the same on every section (hollow ring, rod or hole), so its
@@ -495,7 +558,9 @@ def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: fl
     beyond, sub-pixel by a parabola) within a few pixels of where the wall
     registration puts it. Returns the centres (NaN where the match is poor)
     and a match quality per section (the share of the template's variance
-    the match leaves unexplained, as ``1 - residual / variance``).
+    the match leaves unexplained, as ``1 - residual / variance``). ``ringed``,
+    if given, gets one entry per section the match did not lose: whether an
+    edge circle of the tube's radius held there.
     """
     n = len(secs)
     h, w = secs.shape
@@ -540,37 +605,13 @@ def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: fl
                                n_angles=180, passes=1, smooth_px=1.0)
         if f is not None:
             f = replace(f, cy=f.cy + c0y, cx=f.cx + c0x)
-        if f is not None and f.support >= 0.7 and f.rms_px <= 0.8 and math.hypot(f.cy - py, f.cx - px) <= 1.0:
+        held = f is not None and f.support >= 0.7 and f.rms_px <= 0.8 and math.hypot(f.cy - py, f.cx - px) <= 1.0
+        if held:
             py, px = f.cy, f.cx
+        if ringed is not None:
+            ringed.append(held)
         pos[k] = (py, px)
     return pos, qual
-
-
-def _mean_patch(secs: Sections, wall: WallFit, cy: float, cx: float, half: int) -> np.ndarray:
-    """Median over the sections (at most 15, spread over the stack) of the patch about
-    ``(cy, cx)`` (registered frame), float32."""
-    patches = []
-    for k in np.unique(np.linspace(0, len(secs) - 1, min(len(secs), 15)).round().astype(int)):
-        sy, sx = cy - wall.ref[0] + wall.centres[k, 0], cx - wall.ref[1] + wall.centres[k, 1]
-        m = np.float32([[1, 0, sx - half], [0, 1, sy - half]])
-        patches.append(cv2.warpAffine(np.asarray(secs.images[k], np.float32), m, (2 * half + 1, 2 * half + 1),
-                                      flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                                      borderMode=cv2.BORDER_REPLICATE))
-    return np.median(np.stack(patches), axis=0).astype(np.float32)
-
-
-def _subpixel_min(res: np.ndarray) -> tuple[float, float]:
-    """Position of the minimum of a match surface, refined by a parabola on each axis."""
-    j, i = np.unravel_index(int(np.argmin(res)), res.shape)
-    best = float(res[j, i])
-    fy = fx = 0.0
-    if 0 < j < res.shape[0] - 1:
-        den = res[j - 1, i] - 2 * best + res[j + 1, i]
-        fy = float(np.clip(0.5 * (res[j - 1, i] - res[j + 1, i]) / den, -0.5, 0.5)) if den > 0 else 0.0
-    if 0 < i < res.shape[1] - 1:
-        den = res[j, i - 1] - 2 * best + res[j, i + 1]
-        fx = float(np.clip(0.5 * (res[j, i - 1] - res[j, i + 1]) / den, -0.5, 0.5)) if den > 0 else 0.0
-    return j + fy, i + fx
 
 
 def geometry_record(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: float,
