@@ -425,7 +425,15 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
     listing = "no still disc of that size" if not cands else ", ".join(
         f"score {c.score:.2f} (edge {100 * c.coverage:.0f}%, still {c.stillness:.2f}, "
         f"same {c.constancy:.2f}, round {c.symmetry:.2f})" for c in cands[:(want + 1)])
-    followed: dict[int, tuple[tuple[np.ndarray, np.ndarray], float]] = {}
+    tracks: dict[int, tuple[np.ndarray, np.ndarray, float]] = {}
+
+    def track(c: StillDisc) -> tuple[np.ndarray, np.ndarray, float]:
+        # a disc followed over the stack (once): centres, match quality, share of sections ringed
+        if id(c) not in tracks:
+            pos, qual, ringed = _follow_tube(secs, wall, c.cy, c.cx, tube_r)
+            tracks[id(c)] = (pos, qual, float(ringed.mean()))
+        return tracks[id(c)]
+
     set_aside: list[tuple[float, float]] = []
     if n_tubes is None:
         # a tube is a clear still disc: at least 0.6 of the best one's score
@@ -438,24 +446,17 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
                 f"(best places: {listing}; a tube has an edge on >= {100 * COVERAGE_MIN:.0f}% "
                 f"of its circle, inside change <= {STILLNESS_MAX:g} and on every section <= "
                 f"{CONSTANCY_MAX:g} of the packing's); check --tubes / --tube-mm")
-        extra = [c for c in strong[n_tubes:] if c.score >= 0.8 * strong[n_tubes - 1].score] \
-            if n_tubes else strong
-        if extra:
+        if _rivals(strong, n_tubes):
             # more still discs than tubes: a tube is the same on every section, so it is
             # followed (template match, and its ring at the known radius) on every one; a place
             # that pellets happen to cover on every section of a short stack is not
-            for c in strong:
-                ringed: list[bool] = []
-                followed[id(c)] = (_follow_tube(secs, wall, c.cy, c.cx, tube_r, ringed), sum(ringed) / n)
-            kept = [c for c in strong if followed[id(c)][1] >= FOLLOWED_MIN]
-            extra = [c for c in kept[n_tubes:] if c.score >= 0.8 * kept[n_tubes - 1].score] \
-                if len(kept) >= n_tubes else kept
-            if len(kept) < n_tubes or extra:
+            kept = [c for c in strong if track(c)[2] >= FOLLOWED_MIN]
+            if len(kept) < n_tubes or _rivals(kept, n_tubes):
                 raise ScanError(
                     f"{where}: expected {n_tubes} tube(s) of {tube_mm:g} mm, found {len(strong)} "
                     f"still discs of that size (scores {', '.join(f'{c.score:.2f}' for c in strong)}; "
                     f"{len(kept)} followed on {100 * FOLLOWED_MIN:.0f}% of the sections); check --tubes")
-            set_aside = [(c.score, followed[id(c)][1]) for c in strong if c not in kept]
+            set_aside = [(c.score, track(c)[2]) for c in strong if c not in kept]
             strong = kept
         chosen = strong[:n_tubes]
         counted = "given"
@@ -463,10 +464,7 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
     per = np.full((n, nt, 2), np.nan)
     cover = np.zeros((n, nt))
     for i, cd in enumerate(chosen):
-        if id(cd) in followed:
-            per[:, i], cover[:, i] = followed[id(cd)][0]
-        else:
-            per[:, i], cover[:, i] = _follow_tube(secs, wall, cd.cy, cd.cx, tube_r)
+        per[:, i], cover[:, i], _ = track(cd)
     rotations = np.zeros(n)
     tubes_ref = [(c.cy, c.cx) for c in chosen]
     if nt:
@@ -548,8 +546,8 @@ def _symmetric_centre(secs: Sections, wall: WallFit, cy: float, cx: float, tube_
     return cy, cx, 1.0 - mismatch / max(2.0 * var, 1e-12)
 
 
-def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: float,
-                 ringed: list[bool] | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: float
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The tube at ``(cy, cx)`` (registered frame) on every section, by template matching.
 
     A tube looks the same on every section (hollow ring, rod or hole), so its
@@ -558,9 +556,9 @@ def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: fl
     beyond, sub-pixel by a parabola) within a few pixels of where the wall
     registration puts it. Returns the centres (NaN where the match is poor)
     and a match quality per section (the share of the template's variance
-    the match leaves unexplained, as ``1 - residual / variance``). ``ringed``,
-    if given, gets one entry per section the match did not lose: whether an
-    edge circle of the tube's radius held there.
+    the match leaves unexplained, as ``1 - residual / variance``), and per
+    section whether an edge circle of the tube's radius held there (False
+    where the match was lost).
     """
     n = len(secs)
     h, w = secs.shape
@@ -568,6 +566,7 @@ def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: fl
     search = 5
     pos = np.full((n, 2), np.nan)
     qual = np.zeros(n)
+    ringed = np.zeros(n, bool)
     yy, xx = np.mgrid[-half:half + 1, -half:half + 1]
     disc = (np.hypot(yy, xx) <= tube_r + 1.0).astype(np.float32)
     cy, cx, _sym = _symmetric_centre(secs, wall, cy, cx, tube_r)
@@ -605,13 +604,19 @@ def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: fl
                                n_angles=180, passes=1, smooth_px=1.0)
         if f is not None:
             f = replace(f, cy=f.cy + c0y, cx=f.cx + c0x)
-        held = f is not None and f.support >= 0.7 and f.rms_px <= 0.8 and math.hypot(f.cy - py, f.cx - px) <= 1.0
-        if held:
+        if f is not None and f.support >= 0.7 and f.rms_px <= 0.8 and math.hypot(f.cy - py, f.cx - px) <= 1.0:
             py, px = f.cy, f.cx
-        if ringed is not None:
-            ringed.append(held)
+            ringed[k] = True
         pos[k] = (py, px)
-    return pos, qual
+    return pos, qual, ringed
+
+
+def _rivals(discs: list[StillDisc], n_tubes: int) -> list[StillDisc]:
+    """The still discs past the ``n_tubes`` best (in score order) that score within 0.8 of the
+    last of them: rivals that leave a given count open (all of them for no tubes)."""
+    if not n_tubes:
+        return discs
+    return [c for c in discs[n_tubes:] if c.score >= 0.8 * discs[n_tubes - 1].score]
 
 
 def geometry_record(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: float,
