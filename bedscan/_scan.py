@@ -38,6 +38,7 @@ from ._scan_geometry import (STILL_BAND_MAX, TubeFit, WallFit, fit_tubes, fit_wa
                              read_geometry)
 from ._segment import (OVERLAP_BAND, colour_weights, fisher_ratio, packing_masks, phase_plane,
                        segment_slice, solid_side)
+from ._threads import in_order, use_threads
 
 __all__ = ["scan", "preview", "scan_confidence"]
 
@@ -54,7 +55,7 @@ def scan(sections: Sectionish, *, particle_mm: float, column_mm: float = 80.0,
          geometry: str | os.PathLike | None = None, qa_dir: str | os.PathLike | None = None,
          qa_delta: float = 0.05, denoise_px: float = 0.7, illumination_degree: int = 3,
          min_feature_mm: float = 0.5, bubble_mm: float = 1.2, register_rotation: bool = True,
-         progress: ProgressFn | None = None) -> Bed:
+         threads: int | None = None, progress: ProgressFn | None = None) -> Bed:
     """Reconstruct a bed from photographs of its serial cross-sections.
 
     Parameters
@@ -103,6 +104,10 @@ def scan(sections: Sectionish, *, particle_mm: float, column_mm: float = 80.0,
         (0 = keep them).
     register_rotation : bool, optional
         Also undo per-slice rotations, measured from the tube positions.
+    threads : int, optional
+        Threads for the per-section stages (the wall's edge fits, the
+        segmentation); default the cores available, at most 8. The bed is
+        the same for every count, so it is not part of the provenance.
     progress : callable, optional
         Called as ``progress(stage, done, total)``.
 
@@ -141,23 +146,27 @@ def scan(sections: Sectionish, *, particle_mm: float, column_mm: float = 80.0,
     ((4, 256, 256), 'measured', 'bright')
     """
     _check(particle_mm, column_mm, slice_mm, n_tubes, tube_mm, solid, threshold, qa_delta)
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, (int, np.integer))
+                                or threads < 1):
+        raise ScanError(f"threads must be a whole number >= 1, got {threads!r}")
     where = str(sections) if isinstance(sections, (str, os.PathLike)) else "sections"
     secs = sections if isinstance(sections, Sections) else load_sections(sections)
     label = lambda k: f"{secs.names[k]} (slice {secs.numbers[k]})"  # noqa: E731
-    if geometry is None:
-        wall = fit_wall(secs, progress=progress, label=label)
-        tube_r = tube_mm / 2.0 / (column_mm / (2.0 * wall.radius_px))
-        tubes = fit_tubes(secs, wall, n_tubes=None if n_tubes == "auto" else int(n_tubes),
-                          tube_r=tube_r, tube_mm=tube_mm, where=where,
-                          register_rotation=register_rotation, progress=progress)
-    else:
-        wall, tubes = read_geometry(geometry, secs, column_mm=column_mm, tube_mm=tube_mm)
-    pixel_mm = column_mm / (2.0 * wall.radius_px)
-    seg = _segment_stack(secs, wall, tubes, pixel_mm=pixel_mm, particle_mm=particle_mm,
-                         solid=solid, threshold=threshold, qa_delta=qa_delta, denoise_px=denoise_px,
-                         illumination_degree=illumination_degree, min_feature_mm=min_feature_mm,
-                         bubble_mm=bubble_mm, where=where, label=label, keep_images=qa_dir is not None,
-                         progress=progress)
+    with use_threads(threads):
+        if geometry is None:
+            wall = fit_wall(secs, progress=progress, label=label)
+            tube_r = tube_mm / 2.0 / (column_mm / (2.0 * wall.radius_px))
+            tubes = fit_tubes(secs, wall, n_tubes=None if n_tubes == "auto" else int(n_tubes),
+                              tube_r=tube_r, tube_mm=tube_mm, where=where,
+                              register_rotation=register_rotation, progress=progress)
+        else:
+            wall, tubes = read_geometry(geometry, secs, column_mm=column_mm, tube_mm=tube_mm)
+        pixel_mm = column_mm / (2.0 * wall.radius_px)
+        seg = _segment_stack(secs, wall, tubes, pixel_mm=pixel_mm, particle_mm=particle_mm,
+                             solid=solid, threshold=threshold, qa_delta=qa_delta,
+                             denoise_px=denoise_px, illumination_degree=illumination_degree,
+                             min_feature_mm=min_feature_mm, bubble_mm=bubble_mm, where=where,
+                             label=label, keep_images=qa_dir is not None, progress=progress)
     params = dict(column_mm=float(column_mm), slice_mm=float(slice_mm), particle_mm=float(particle_mm),
                   n_tubes=n_tubes if n_tubes == "auto" else int(n_tubes), tube_mm=float(tube_mm),
                   threshold=None if threshold is None else float(threshold), solid=solid,
@@ -299,20 +308,24 @@ def _segment_stack(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: f
 
     # the wall's blur: one lens for the stack, so the median of up to 12 sections' own fits
     probe = np.unique(np.linspace(0, n - 1, min(n, 12)).round().astype(int))
-    sigmas = [sg for sg in (_unbleed_wall(registered(k), wall.ref, wall.radius_px, pack)[1]
-                            for k in probe) if sg is not None]
+    sigmas = [sg for sg in in_order(lambda i: _unbleed_wall(registered(probe[i]), wall.ref,
+                                                            wall.radius_px, pack)[1], len(probe))
+              if sg is not None]
     blur = float(np.median(sigmas)) if sigmas else None
-    for k in range(n):
+
+    def segmented(k: int) -> tuple[Any, float | None]:
         reg = registered(k)
         reg, bleed = _unbleed_wall(reg, wall.ref, wall.radius_px, pack, sigma=blur) \
             if blur is not None else (reg, None)
         try:
-            seg = segment_slice(reg, pack, stats_mask, threshold=threshold, denoise_px=denoise_px,
-                                illumination_degree=illumination_degree, min_area_px=min_area,
-                                delta_fraction=qa_delta, bright_solid=bright,
-                                bubble_area_px=bubble_area)
+            return segment_slice(reg, pack, stats_mask, threshold=threshold, denoise_px=denoise_px,
+                                 illumination_degree=illumination_degree, min_area_px=min_area,
+                                 delta_fraction=qa_delta, bright_solid=bright,
+                                 bubble_area_px=bubble_area), bleed
         except ValueError as exc:
             raise ScanError(f"{label(k)}: cannot segment ({exc})") from None
+
+    for k, (seg, bleed) in enumerate(in_order(segmented, n)):
         flags = wall.flags[k]
         if seg.automatic and not (np.isfinite(seg.level_void) and np.isfinite(seg.level_solid)):
             flags.append("one-phase")

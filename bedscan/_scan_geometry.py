@@ -29,6 +29,7 @@ from ._load import ScanError, Sections
 from ._stackgeom import (CONSTANCY_MAX, _colour_gradient, COVERAGE_MIN, MIN_SECTIONS, STILLNESS_MAX, band_roughness,
                          StillDisc, change_map, edge_planes, measure_disc, packing_circle, refine_edge_circle,
                          still_discs, wall_steps, _mean_patch, _subpixel_min)
+from ._threads import in_order
 
 __all__ = ["WallFit", "TubeFit", "fit_wall", "fit_tubes", "geometry_record", "read_geometry",
            "GEOMETRY_FORMAT", "TUBE_SCORE_MIN", "ROUGHNESS_MAX", "STILL_BAND_MAX"]
@@ -253,17 +254,13 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
     r_tol = max(4.0 * r_mad, 0.5 + 0.002 * r_med)
     # the radius again, on each profile's strongest edge within 3 px of the first circles (the
     # outermost edge above the noise, which found the circle, sits a little off the edge's middle)
-    r2 = []
-    for k in range(n):
-        f2 = refine_edge_circle(planes[k], fits[k].cy, fits[k].cx, fits[k].r, inner_px=3.0,
-                                outer_px=3.0, pick="strongest")
-        if f2 is not None and f2.support >= 0.5:
-            r2.append(f2.r)
+    r2 = [f2.r for f2 in in_order(lambda k: refine_edge_circle(
+        planes[k], fits[k].cy, fits[k].cx, fits[k].r, inner_px=3.0, outer_px=3.0, pick="strongest"), n)
+        if f2 is not None and f2.support >= 0.5]
     if len(r2) >= max(1, n // 2):
         r_med = float(np.median(r2))
-    for k in range(n):
-        if abs(radii[k] - r_med) > r_tol:
-            flags[k].append("wall-radius")
+
+    def recentred(k: int) -> CircleFit | None:
         # the bore is one cylinder: with its radius known, the centre is fitted again alone, on
         # each profile's strongest edge near that circle (a faint wall edge against the resin
         # then still counts beside the strong one where pellets touch the wall)
@@ -273,8 +270,12 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
             # no circle of its own: the stack's circle, its centre sought on this section's
             # strongest edges within the sections' spread of centres
             hw = 3.0 + shift_spread
-        refit = refine_edge_circle(planes[k], fits[k].cy, fits[k].cx, r_med, inner_px=hw,
-                                   outer_px=hw, radius=r_med, level=fits[k].level, pick="strongest")
+        return refine_edge_circle(planes[k], fits[k].cy, fits[k].cx, r_med, inner_px=hw,
+                                  outer_px=hw, radius=r_med, level=fits[k].level, pick="strongest")
+
+    for k, refit in enumerate(in_order(recentred, n)):
+        if abs(radii[k] - r_med) > r_tol:
+            flags[k].append("wall-radius")
         if k in stack_wall and (refit is None or refit.support < 0.7):
             # the known circle must show on most of its length: else no wall on this section
             raise _no_wall(label(k), own_fail[k])
@@ -321,8 +322,8 @@ def _fit_sections(planes: _Planes, n: int, cy: float, cx: float, r: float, inner
     fits: list[CircleFit] = []
     weak: list[int] = []
     first: ScanError | None = None
-    for k in range(n):
-        f = refine_edge_circle(planes[k], cy, cx, r, inner_px=inner, outer_px=outer)
+    for k, f in enumerate(in_order(lambda k: refine_edge_circle(planes[k], cy, cx, r, inner_px=inner,
+                                                              outer_px=outer), n)):
         if f is None or f.support < 0.45 or f.rms_px > 1.5:
             first = first or _no_wall(label(k), f)
             if f is None:

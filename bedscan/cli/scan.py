@@ -42,6 +42,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "and geometry.json here")
     p.add_argument("--qa-delta", type=float, default=0.05,
                    help="threshold sensitivity step, share of the phase contrast (default 0.05)")
+    p.add_argument("--threads", type=int, default=None, metavar="N",
+                   help="threads for the per-section stages (default: the cores available, at "
+                        "most 8); the bed does not depend on it")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(run=run)
 
@@ -73,7 +76,8 @@ def run(args: argparse.Namespace) -> int:
         bed = scan(args.sections, particle_mm=args.particle_mm, column_mm=args.column_mm,
                    slice_mm=args.slice_mm, n_tubes=args.tubes, tube_mm=args.tube_mm,
                    threshold=args.threshold, solid=args.solid, geometry=args.geometry,
-                   qa_dir=args.qa, qa_delta=args.qa_delta, progress=progress)
+                   qa_dir=args.qa, qa_delta=args.qa_delta, threads=args.threads,
+                   progress=progress)
     write_bed(out, bed)
     prov = bed.provenance
     flagged = sum(1 for s in prov["slices"] if s["flags"])

@@ -66,6 +66,9 @@ def test_bad_parameters_raise(stack):
         scan(stack / "sections", particle_mm=-1)
     with pytest.raises(ScanError, match="n_tubes"):
         scan(stack / "sections", particle_mm=8.6, n_tubes=1.5)
+    for bad in (0, -2, 1.5, True):
+        with pytest.raises(ScanError, match=r"threads must be a whole number >= 1"):
+            scan(stack / "sections", particle_mm=8.6, n_tubes=3, threads=bad)
 
 
 def test_manual_threshold_is_recorded(stack):
@@ -126,8 +129,9 @@ def test_grey_and_inverted_grey_stacks(stack, tmp_path):
 
 
 def test_scan_gives_the_same_bytes_in_separate_processes(stack, tmp_path):
-    """Two processes, one with a single BLAS thread and its heap laid out differently (so
-    arrays land at other alignments): the same bed file, byte for byte, provenance included."""
+    """Two processes, one with three scan threads, the other with one scan thread, a single
+    BLAS thread and its heap laid out differently (so arrays land at other alignments): the
+    same bed file, byte for byte, provenance included."""
     import hashlib
     import json
     import os
@@ -139,13 +143,14 @@ def test_scan_gives_the_same_bytes_in_separate_processes(stack, tmp_path):
            "from bedscan.cli import main\n"
            "raise SystemExit(main(sys.argv[2:]))\n")
     outs = []
-    for i, (pad, threads) in enumerate((("", None), ("3,1001,77,4097,13", "1"))):
+    for i, (pad, threads, scan_threads) in enumerate((("", None, "3"), ("3,1001,77,4097,13", "1", "1"))):
         out = tmp_path / f"bed{i}.tif"
         env = dict(os.environ)
         if threads:
             env.update(OPENBLAS_NUM_THREADS=threads, OMP_NUM_THREADS=threads)
         subprocess.run([sys.executable, "-c", run, pad, "scan", str(stack / "sections"), "--out", str(out),
-                        "--particle-mm", "8.6", "--tubes", "3"], check=True, env=env, capture_output=True)
+                        "--particle-mm", "8.6", "--tubes", "3", "--threads", scan_threads], check=True,
+                       env=env, capture_output=True)
         outs.append(out)
     a, b = (read_bed(p) for p in outs)
     assert json.dumps(a.provenance, sort_keys=True) == json.dumps(b.provenance, sort_keys=True)
