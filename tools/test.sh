@@ -6,8 +6,10 @@
 #      apt-get, through sudo when not root;
 #   2. the virtual environment .venv (made if missing) with bedscan and its
 #      test extras installed in it (editable);
-#   3. the suite: .venv/bin/python -m pytest, with this script's arguments
-#      (e.g. tools/test.sh -x -q tests/compare).
+#   3. the suite: .venv/bin/python -m pytest on one worker process per core
+#      (pytest-xdist, -n auto; each test file stays on one worker, so its
+#      fixtures are made once), with this script's arguments
+#      (e.g. tools/test.sh -x -q tests/compare; -n 0 runs it in one process).
 # Exits with pytest's status; 1 before the suite when a step cannot be done.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -37,4 +39,4 @@ fi
 
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/pip install -q -e ".[test]"
-exec .venv/bin/python -m pytest "$@"
+exec .venv/bin/python -m pytest -n auto --dist loadfile "$@"
