@@ -342,6 +342,15 @@ def _segment_stack(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: f
                       margin=float(margin), decided=decided, bubbles=n_bubbles)
 
 
+_UNBLEED_INSIDE_PX = 4.0
+"""How far inside the wall the profile of :func:`_unbleed_wall` runs. Next to the wall the
+packing is mostly resin (its voidage runs to 1 at the wall), so the median over angles stays at
+the resin's grey there; a few pixels further in, in a bed of small pellets, it turns to the
+pellets' grey, and a step fitted across that turn takes the packing's rise for a wide blur (8 px
+in took a lens blur of 1 px for 3 px, the top of the search, and the correction then turned
+resin next to a dark wall into pellet)."""
+
+
 def _unbleed_wall(reg: np.ndarray, ref: tuple[float, float], r_px: float, pack: np.ndarray,
                   sigma: float | None = None) -> tuple[np.ndarray, float | None]:
     """Take the wall's blurred light back out of the packing pixels next to it.
@@ -350,7 +359,8 @@ def _unbleed_wall(reg: np.ndarray, ref: tuple[float, float], r_px: float, pack: 
     brighter or darker than the resin then makes them look like the other
     phase. The registered slice's median radial profile across the wall is
     fitted with a blurred step (``a + (b - a) Phi((r - R) / sigma)``, R the
-    fitted wall radius); inside the wall, where a share ``w = Phi(-d /
+    fitted wall radius) from :data:`_UNBLEED_INSIDE_PX` inside the wall to 6 px
+    beyond it; inside the wall, where a share ``w = Phi(-d /
     sigma)`` of a pixel's light is the wall's, the pixel becomes ``(I - w b)
     / (1 - w)`` (``w`` at most 0.45). ``sigma`` given: only the levels are
     fitted (the scan passes the median over sections of their own fits: one
@@ -360,7 +370,7 @@ def _unbleed_wall(reg: np.ndarray, ref: tuple[float, float], r_px: float, pack: 
     from scipy.special import ndtr
 
     h, w = reg.shape
-    radii = np.arange(r_px - 8.0, r_px + 6.0, 0.5)
+    radii = np.arange(r_px - _UNBLEED_INSIDE_PX, r_px + 6.0, 0.5)
     ang = np.linspace(0, 2 * np.pi, 180, endpoint=False)
     sy = (ref[0] + np.sin(ang)[:, None] * radii[None, :]).astype(np.float32)
     sx = (ref[1] + np.cos(ang)[:, None] * radii[None, :]).astype(np.float32)

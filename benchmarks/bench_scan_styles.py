@@ -8,7 +8,7 @@ Run from the repository root::
 
 For seed ``s`` the style is ``bedscan.random_style(s)`` and the render seed is
 ``s``; the beds alternate between a TA1-like bed (8.6 mm pellets, three 8 mm
-tubes) and an OA2-like bed (5.3 mm pellets, one tube), ``--slices`` sections
+tubes, even seeds) and an OA2-like bed (5.3 mm pellets, one tube, odd seeds), ``--slices`` sections
 ``--slice-mm`` apart. Each scan is held to the targets of
 ``tests/bedscan/scan_figures.TARGETS``; a scan that misses them is a failure,
 and the failure is **refused** (a one-line ScanError), **flagged** (the scan's
@@ -75,7 +75,8 @@ def speed(repeats: int) -> None:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-n", type=int, default=100, help="random styles (default 100)")
-    ap.add_argument("--first-seed", type=int, default=1000, help="first seed (default 1000)")
+    ap.add_argument("--first-seed", type=int, default=1000,
+                    help="first seed (default 1000); even seeds scan the TA1-like bed, odd the OA2-like")
     ap.add_argument("--slices", type=int, default=8, help="sections per stack (default 8)")
     ap.add_argument("--slice-mm", type=float, default=3.0, help="section spacing (default 3 mm)")
     ap.add_argument("--named", action="store_true", help="also every named style on both beds")
@@ -96,10 +97,10 @@ def main() -> int:
     low_passes = 0
     for j in range(args.n):
         seed = args.first_seed + j
-        kind, why, fig = one(pair[j % 2], "random", seed, args.slice_mm)
+        kind, why, fig = one(pair[seed % 2], "random", seed, args.slice_mm)
         counts[kind] += 1
         low_passes += kind == "pass" and "confidence low" in why
-        print(f"random {seed} ({'TA1' if j % 2 == 0 else 'OA2'}-like): {kind}: {why}", flush=True)
+        print(f"random {seed} ({'TA1' if seed % 2 == 0 else 'OA2'}-like): {kind}: {why}", flush=True)
     print(f"random styles: {counts['pass']}/{args.n} pass ({low_passes} of them with confidence low); "
           f"refused {counts['refused']}, flagged {counts['flagged']}, "
           f"silently wrong {counts['silently wrong']}")
