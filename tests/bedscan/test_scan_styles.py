@@ -100,3 +100,21 @@ def test_a_place_pellets_cover_on_every_section_is_not_taken_for_a_tube(bench_be
     assert len(measured.inserts_mm) == 3
     reasons = measured.provenance["confidence"]["reasons"]
     assert any(r.startswith("a further tube-like still disc") and "set aside" in r for r in reasons)
+
+
+def test_the_walls_blur_is_the_lens_blur_in_a_bed_of_small_pellets(bench_beds, tmp_path):
+    # 5.3 mm pellets at 0.21 mm/px: a few pixels in from the wall the packing's median turns from
+    # resin to pellet; the wall's blurred step is fitted short of that turn, so it measures the
+    # lens blur (1.0 px in this style) and takes the dark wall's light out of the packing next to
+    # it without turning resin there into pellet
+    from bedscan import random_style
+
+    seed = 1023
+    bed = bench_beds["OA2"]
+    drawn, measured = _run(bed, tmp_path, "random", seed)
+    blur = {s["wall_blur_px"] for s in measured.provenance["slices"]}
+    assert len(blur) == 1
+    assert abs(blur.pop() - random_style(seed).blur_px) < 0.3
+    fig = scan_figures(bed, drawn, measured)
+    assert not misses(fig), fig
+    assert fig["bulk_error"] < 0.0045, fig
