@@ -441,11 +441,15 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
         counted = f"counted: {len(chosen)}"
     else:
         if len(strong) < n_tubes:
+            still_max = maps.still_max if maps is not None else STILLNESS_MAX
+            same_max = maps.same_max if maps is not None else CONSTANCY_MAX
+            raised = (", raised to the wall's own change" if (still_max, same_max) != (STILLNESS_MAX, CONSTANCY_MAX)
+                      else "")
             raise ScanError(
                 f"{where}: expected {n_tubes} tube(s) of {tube_mm:g} mm, found {len(strong)} "
                 f"(best places: {listing}; a tube has an edge on >= {100 * COVERAGE_MIN:.0f}% "
-                f"of its circle, inside change <= {STILLNESS_MAX:g} and on every section <= "
-                f"{CONSTANCY_MAX:g} of the packing's); check --tubes / --tube-mm")
+                f"of its circle, inside change <= {still_max:.2g} and on every section <= "
+                f"{same_max:.2g} of the packing's{raised}); check --tubes / --tube-mm")
         if _rivals(strong, n_tubes):
             # more still discs than tubes: a tube is the same on every section, so it is
             # followed (template match, and its ring at the known radius) on every one; a place

@@ -387,6 +387,16 @@ STILLNESS_MAX = 0.5
 CONSTANCY_MAX = 0.8
 """Largest change in a tube's core on any one section, over the packing's median change."""
 
+WALL_STILL_FACTOR = 1.25
+"""A tube may change as much as this times the container wall does (both over the packing's
+median change), where that is more than :data:`STILLNESS_MAX` and :data:`CONSTANCY_MAX` allow:
+the wall is the one material in view that is surely still, and what changes it (lathe marks and
+a light field new on each section, large beside a packing of low phase contrast) changes the
+tubes as much."""
+
+WALL_STILL_CAP = (0.7, 1.0)
+"""Most that the wall's change raises the stillness and constancy limits to."""
+
 SYMMETRY_MIN = 0.35
 """Smallest half-turn symmetry of a tube's median patch about its centre."""
 
@@ -414,6 +424,8 @@ class DiscMaps:
     base: float
     g_base: float
     scale: int
+    still_max: float = STILLNESS_MAX
+    same_max: float = CONSTANCY_MAX
 
 
 def still_discs(change: np.ndarray, mean: np.ndarray, dev: np.ndarray, grad: np.ndarray,
@@ -451,11 +463,12 @@ def still_discs(change: np.ndarray, mean: np.ndarray, dev: np.ndarray, grad: np.
         return [], None
     base = max(float(np.median(g[packing])), 1e-9)
     g_base = max(float(np.median(grad[packing])), 1e-9)
+    still_max, same_max = _still_limits(g, dev, dist, wall_r / scale, base, scale)
     # an edge all round counts, not a strong edge on part of the ring: the gradient is capped
     # at three times the packing's median before the ring template sums it
     edge = fftconvolve(np.minimum(grad, 3.0 * g_base), ring[::-1, ::-1], mode="same")
     inside_change = fftconvolve(g, disc[::-1, ::-1], mode="same")
-    work = np.where(allowed & (inside_change <= STILLNESS_MAX * base), edge, -np.inf)
+    work = np.where(allowed & (inside_change <= still_max * base), edge, -np.inf)
     out: list[tuple[float, float]] = []
     for _ in range(n_max):
         k = int(np.argmax(work))
@@ -464,7 +477,23 @@ def still_discs(change: np.ndarray, mean: np.ndarray, dev: np.ndarray, grad: np.
             break
         work[np.hypot(jj - j, ii - i) < 0.8 * rt] = -np.inf
         out.append(((j + 0.5) * scale - 0.5, (i + 0.5) * scale - 0.5))
-    return out, DiscMaps(change=g, mean=mean, dev=dev, grad=grad, base=base, g_base=g_base, scale=scale)
+    return out, DiscMaps(change=g, mean=mean, dev=dev, grad=grad, base=base, g_base=g_base, scale=scale,
+                         still_max=still_max, same_max=same_max)
+
+
+def _still_limits(change: np.ndarray, dev: np.ndarray, dist: np.ndarray, wall_r: float, base: float,
+                  scale: int) -> tuple[float, float]:
+    """The stack's stillness and constancy limits for a tube (see :data:`WALL_STILL_FACTOR`): the
+    wall's own change, measured on the band 3 to 10 px (full resolution) beyond its inner edge,
+    as :func:`measure_disc` measures a tube's (median change; the worst section's 75th
+    percentile)."""
+    band = (dist >= wall_r + 3.0 / scale) & (dist <= wall_r + 10.0 / scale)
+    if band.sum() < 20:
+        return STILLNESS_MAX, CONSTANCY_MAX
+    still = float(np.median(change[band])) / base
+    same = max(float(np.percentile(dev[q][band], 75)) for q in range(dev.shape[0])) / base
+    return (float(np.clip(WALL_STILL_FACTOR * still, STILLNESS_MAX, WALL_STILL_CAP[0])),
+            float(np.clip(WALL_STILL_FACTOR * same, CONSTANCY_MAX, WALL_STILL_CAP[1])))
 
 
 def measure_disc(maps: DiscMaps, cy: float, cx: float, tube_r: float, symmetry: float = 1.0
@@ -496,7 +525,7 @@ def measure_disc(maps: DiscMaps, cy: float, cx: float, tube_r: float, symmetry: 
     stillness = float(np.median(maps.change[ys, xs][inner])) / maps.base
     constancy = max(float(np.percentile(maps.dev[q][ys, xs][core], 75))
                     for q in range(maps.dev.shape[0])) / maps.base
-    ok = (coverage >= COVERAGE_MIN and stillness <= STILLNESS_MAX and constancy <= CONSTANCY_MAX
+    ok = (coverage >= COVERAGE_MIN and stillness <= maps.still_max and constancy <= maps.same_max
           and symmetry >= SYMMETRY_MIN)
     score = coverage * max(0.0, 1.0 - stillness) * max(symmetry, 0.0) if ok else 0.0
     return StillDisc(cy=cy, cx=cx, score=score, coverage=coverage, stillness=stillness,

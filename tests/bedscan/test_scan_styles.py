@@ -118,3 +118,19 @@ def test_the_walls_blur_is_the_lens_blur_in_a_bed_of_small_pellets(bench_beds, t
     fig = scan_figures(bed, drawn, measured)
     assert not misses(fig), fig
     assert fig["bulk_error"] < 0.0045, fig
+
+
+def test_tubes_that_change_as_much_as_the_wall_are_still_found(bench_beds, tmp_path):
+    # this style's lathe marks and a light field new on each section change the rod tubes' faces
+    # half as much as its low-contrast packing changes (over the 0.5 a tube was allowed), and the
+    # still wall just as much: measured against the wall, the three tubes are found where they are
+    # drawn; the packing's phases overlap, so the scan is flagged rather than refused
+    bed = bench_beds["TA1"]
+    drawn, measured = _run(bed, tmp_path, "random", 1038)
+    fig = scan_figures(bed, drawn, measured)
+    assert len(measured.inserts_mm) == 3
+    assert fig["tube_centre_mm"] <= 0.5, fig
+    assert fig["pixel_size_pct"] <= 0.3, fig
+    conf = measured.provenance["confidence"]
+    assert conf["level"] == "low"
+    assert any(r.startswith("phases overlap") for r in conf["reasons"]), conf["reasons"]
