@@ -27,8 +27,8 @@ import numpy as np
 from ._geometry import CircleFit, coarse_wall, noise_sigma, refine_circle
 from ._load import ScanError, Sections
 from ._stackgeom import (CONSTANCY_MAX, _colour_gradient, COVERAGE_MIN, MIN_SECTIONS, STILLNESS_MAX, band_roughness,
-                         StillDisc, change_map, edge_planes, measure_disc, packing_circle, refine_edge_circle,
-                         still_discs, wall_steps, _mean_patch, _subpixel_min)
+                         WALL_STILL_CAP, StillDisc, change_map, edge_planes, measure_disc, packing_circle,
+                         refine_edge_circle, still_discs, wall_steps, _mean_patch, _subpixel_min)
 
 __all__ = ["WallFit", "TubeFit", "fit_wall", "fit_tubes", "geometry_record", "read_geometry",
            "GEOMETRY_FORMAT", "TUBE_SCORE_MIN", "ROUGHNESS_MAX", "STILL_BAND_MAX"]
@@ -441,15 +441,13 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
         counted = f"counted: {len(chosen)}"
     else:
         if len(strong) < n_tubes:
-            still_max = maps.still_max if maps is not None else STILLNESS_MAX
-            same_max = maps.same_max if maps is not None else CONSTANCY_MAX
-            raised = (", raised to the wall's own change" if (still_max, same_max) != (STILLNESS_MAX, CONSTANCY_MAX)
-                      else "")
             raise ScanError(
                 f"{where}: expected {n_tubes} tube(s) of {tube_mm:g} mm, found {len(strong)} "
                 f"(best places: {listing}; a tube has an edge on >= {100 * COVERAGE_MIN:.0f}% "
-                f"of its circle, inside change <= {still_max:.2g} and on every section <= "
-                f"{same_max:.2g} of the packing's{raised}); check --tubes / --tube-mm")
+                f"of its circle, inside change <= {STILLNESS_MAX:g} and on every section <= "
+                f"{CONSTANCY_MAX:g} of the packing's, or up to {WALL_STILL_CAP[0]:g} and "
+                f"{WALL_STILL_CAP[1]:g} as the wall changes for the disc's brightness); "
+                "check --tubes / --tube-mm")
         if _rivals(strong, n_tubes):
             # more still discs than tubes: a tube is the same on every section, so it is
             # followed (template match, and its ring at the known radius) on every one; a place

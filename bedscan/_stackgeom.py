@@ -54,6 +54,7 @@ __all__ = ["change_map", "packing_circle", "wall_steps", "band_roughness", "refi
            "edge_planes",
            "still_discs", "StillDisc",
            "measure_disc", "DiscMaps", "COVERAGE_MIN", "STILLNESS_MAX", "CONSTANCY_MAX", "SYMMETRY_MIN",
+           "WALL_STILL_FACTOR", "WALL_STILL_CAP",
            "MIN_SECTIONS"]
 
 MIN_SECTIONS = 3
@@ -388,14 +389,19 @@ CONSTANCY_MAX = 0.8
 """Largest change in a tube's core on any one section, over the packing's median change."""
 
 WALL_STILL_FACTOR = 1.25
-"""A tube may change as much as this times the container wall does (both over the packing's
-median change), where that is more than :data:`STILLNESS_MAX` and :data:`CONSTANCY_MAX` allow:
-the wall is the one material in view that is surely still, and what changes it (lathe marks and
-a light field new on each section, large beside a packing of low phase contrast) changes the
-tubes as much."""
+"""A tube may change as much as this times the container wall does for the same brightness (both
+over the packing's median change), where that is more than :data:`STILLNESS_MAX` and
+:data:`CONSTANCY_MAX` allow: the wall is the one material in view that is surely still, and what
+changes it (lathe marks and a light field new on each section, large beside a packing of low
+phase contrast) multiplies the light, so it changes a tube as much in proportion to its
+brightness."""
 
-WALL_STILL_CAP = (0.7, 1.0)
+WALL_STILL_CAP = (0.7, 1.3)
 """Most that the wall's change raises the stillness and constancy limits to."""
+
+WALL_BRIGHTNESS_RATIO_MAX = 1.5
+"""Most that the wall's change is scaled up for a disc brighter than the wall: part of a dark
+wall's change is sensor noise, which does not grow with the brightness."""
 
 SYMMETRY_MIN = 0.35
 """Smallest half-turn symmetry of a tube's median patch about its centre."""
@@ -424,8 +430,19 @@ class DiscMaps:
     base: float
     g_base: float
     scale: int
-    still_max: float = STILLNESS_MAX
-    same_max: float = CONSTANCY_MAX
+    bright: np.ndarray | None = None
+    wall_still: float = 0.0
+    wall_same: float = 0.0
+    wall_bright: float = 1.0
+
+    def limits(self, brightness: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Stillness and constancy limits of a disc of this mean brightness (colour norm of the
+        sections' mean image): :data:`STILLNESS_MAX` and :data:`CONSTANCY_MAX`, raised to
+        :data:`WALL_STILL_FACTOR` times the wall's change scaled to that brightness (by at most
+        :data:`WALL_BRIGHTNESS_RATIO_MAX`), at most :data:`WALL_STILL_CAP`."""
+        f = WALL_STILL_FACTOR * np.minimum(np.asarray(brightness) / self.wall_bright, WALL_BRIGHTNESS_RATIO_MAX)
+        return (np.clip(f * self.wall_still, STILLNESS_MAX, WALL_STILL_CAP[0]),
+                np.clip(f * self.wall_same, CONSTANCY_MAX, WALL_STILL_CAP[1]))
 
 
 def still_discs(change: np.ndarray, mean: np.ndarray, dev: np.ndarray, grad: np.ndarray,
@@ -463,12 +480,16 @@ def still_discs(change: np.ndarray, mean: np.ndarray, dev: np.ndarray, grad: np.
         return [], None
     base = max(float(np.median(g[packing])), 1e-9)
     g_base = max(float(np.median(grad[packing])), 1e-9)
-    still_max, same_max = _still_limits(g, dev, dist, wall_r / scale, base, scale)
+    bright = np.sqrt((mean.reshape(h, w, -1).astype(np.float32) ** 2).sum(axis=2))
+    wall_still, wall_same, wall_bright = _wall_change(g, dev, bright, dist, wall_r / scale, base, scale)
     # an edge all round counts, not a strong edge on part of the ring: the gradient is capped
     # at three times the packing's median before the ring template sums it
     edge = fftconvolve(np.minimum(grad, 3.0 * g_base), ring[::-1, ::-1], mode="same")
     inside_change = fftconvolve(g, disc[::-1, ::-1], mode="same")
-    work = np.where(allowed & (inside_change <= still_max * base), edge, -np.inf)
+    maps = DiscMaps(change=g, mean=mean, dev=dev, grad=grad, base=base, g_base=g_base, scale=scale,
+                    bright=bright, wall_still=wall_still, wall_same=wall_same, wall_bright=wall_bright)
+    still_lim = maps.limits(fftconvolve(bright, disc[::-1, ::-1], mode="same"))[0]
+    work = np.where(allowed & (inside_change <= still_lim * base), edge, -np.inf)
     out: list[tuple[float, float]] = []
     for _ in range(n_max):
         k = int(np.argmax(work))
@@ -477,23 +498,21 @@ def still_discs(change: np.ndarray, mean: np.ndarray, dev: np.ndarray, grad: np.
             break
         work[np.hypot(jj - j, ii - i) < 0.8 * rt] = -np.inf
         out.append(((j + 0.5) * scale - 0.5, (i + 0.5) * scale - 0.5))
-    return out, DiscMaps(change=g, mean=mean, dev=dev, grad=grad, base=base, g_base=g_base, scale=scale,
-                         still_max=still_max, same_max=same_max)
+    return out, maps
 
 
-def _still_limits(change: np.ndarray, dev: np.ndarray, dist: np.ndarray, wall_r: float, base: float,
-                  scale: int) -> tuple[float, float]:
-    """The stack's stillness and constancy limits for a tube (see :data:`WALL_STILL_FACTOR`): the
-    wall's own change, measured on the band 3 to 10 px (full resolution) beyond its inner edge,
-    as :func:`measure_disc` measures a tube's (median change; the worst section's 75th
-    percentile)."""
+def _wall_change(change: np.ndarray, dev: np.ndarray, bright: np.ndarray, dist: np.ndarray,
+                 wall_r: float, base: float, scale: int) -> tuple[float, float, float]:
+    """The wall's change (see :data:`WALL_STILL_FACTOR`), measured on the band 3 to 10 px (full
+    resolution) beyond its inner edge as :func:`measure_disc` measures a tube's (median change;
+    the worst section's 75th percentile; both over the packing's median change), and the band's
+    median brightness; zero change where there is no such band."""
     band = (dist >= wall_r + 3.0 / scale) & (dist <= wall_r + 10.0 / scale)
     if band.sum() < 20:
-        return STILLNESS_MAX, CONSTANCY_MAX
+        return 0.0, 0.0, 1.0
     still = float(np.median(change[band])) / base
     same = max(float(np.percentile(dev[q][band], 75)) for q in range(dev.shape[0])) / base
-    return (float(np.clip(WALL_STILL_FACTOR * still, STILLNESS_MAX, WALL_STILL_CAP[0])),
-            float(np.clip(WALL_STILL_FACTOR * same, CONSTANCY_MAX, WALL_STILL_CAP[1])))
+    return still, same, max(float(np.median(bright[band])), 1e-3)
 
 
 def measure_disc(maps: DiscMaps, cy: float, cx: float, tube_r: float, symmetry: float = 1.0
@@ -525,7 +544,9 @@ def measure_disc(maps: DiscMaps, cy: float, cx: float, tube_r: float, symmetry: 
     stillness = float(np.median(maps.change[ys, xs][inner])) / maps.base
     constancy = max(float(np.percentile(maps.dev[q][ys, xs][core], 75))
                     for q in range(maps.dev.shape[0])) / maps.base
-    ok = (coverage >= COVERAGE_MIN and stillness <= maps.still_max and constancy <= maps.same_max
+    still_max, same_max = (STILLNESS_MAX, CONSTANCY_MAX) if maps.bright is None else \
+        (float(v) for v in maps.limits(float(np.median(maps.bright[ys, xs][inner]))))
+    ok = (coverage >= COVERAGE_MIN and stillness <= still_max and constancy <= same_max
           and symmetry >= SYMMETRY_MIN)
     score = coverage * max(0.0, 1.0 - stillness) * max(symmetry, 0.0) if ok else 0.0
     return StillDisc(cy=cy, cx=cx, score=score, coverage=coverage, stillness=stillness,

@@ -120,17 +120,23 @@ def test_the_walls_blur_is_the_lens_blur_in_a_bed_of_small_pellets(bench_beds, t
     assert fig["bulk_error"] < 0.0045, fig
 
 
-def test_tubes_that_change_as_much_as_the_wall_are_still_found(bench_beds, tmp_path):
-    # this style's lathe marks and a light field new on each section change the rod tubes' faces
-    # half as much as its low-contrast packing changes (over the 0.5 a tube was allowed), and the
-    # still wall just as much: measured against the wall, the three tubes are found where they are
-    # drawn; the packing's phases overlap, so the scan is flagged rather than refused
+@pytest.mark.parametrize("seed, passes", [(1038, False), (1006, True)])
+def test_tubes_that_change_as_the_wall_does_are_still_found(bench_beds, tmp_path, seed, passes):
+    # lathe marks and a light field new on each section change these styles' rod tubes half as
+    # much or more as their low-contrast packing changes (over the 0.5 a tube was allowed), and
+    # the still wall as much for its brightness (1038: a rod of the wall's grey; 1006: a rod
+    # brighter than the wall, changing more in proportion): measured against the wall, the
+    # three tubes are found where they are drawn. 1038's phases overlap, so that scan is flagged
+    # rather than refused; 1006 meets every target
     bed = bench_beds["TA1"]
-    drawn, measured = _run(bed, tmp_path, "random", 1038)
+    drawn, measured = _run(bed, tmp_path, "random", seed)
     fig = scan_figures(bed, drawn, measured)
     assert len(measured.inserts_mm) == 3
     assert fig["tube_centre_mm"] <= 0.5, fig
     assert fig["pixel_size_pct"] <= 0.3, fig
     conf = measured.provenance["confidence"]
-    assert conf["level"] == "low"
-    assert any(r.startswith("phases overlap") for r in conf["reasons"]), conf["reasons"]
+    if passes:
+        assert not misses(fig), fig
+    else:
+        assert misses(fig) and conf["level"] == "low"
+        assert any(r.startswith("phases overlap") for r in conf["reasons"]), conf["reasons"]
