@@ -31,7 +31,10 @@ this module uses:
   inside is still, its core matches the median on *every* section (an
   upright pellet or a still patch of resin next to a tube is still on a few
   sections, not all) and it is round (its median patch matches itself
-  turned half a turn).
+  turned half a turn). Still is against the packing's change, or against
+  the column wall's own change scaled to the disc's brightness where that is
+  more (:data:`WALL_STILL_FACTOR`): lathe marks and a light field new on
+  each section change a tube as they change the wall.
 
 Fallback: with fewer than three sections there is no change to see; the
 scan then uses the gradient Hough search of :mod:`bedscan._geometry`,
