@@ -100,3 +100,43 @@ def test_a_place_pellets_cover_on_every_section_is_not_taken_for_a_tube(bench_be
     assert len(measured.inserts_mm) == 3
     reasons = measured.provenance["confidence"]["reasons"]
     assert any(r.startswith("a further tube-like still disc") and "set aside" in r for r in reasons)
+
+
+def test_the_walls_blur_is_the_lens_blur_in_a_bed_of_small_pellets(bench_beds, tmp_path):
+    # 5.3 mm pellets at 0.21 mm/px: a few pixels in from the wall the packing's median turns from
+    # resin to pellet; the wall's blurred step is fitted short of that turn, so it measures the
+    # lens blur (1.0 px in this style) and takes the dark wall's light out of the packing next to
+    # it without turning resin there into pellet
+    from bedscan import random_style
+
+    seed = 1023
+    bed = bench_beds["OA2"]
+    drawn, measured = _run(bed, tmp_path, "random", seed)
+    blur = {s["wall_blur_px"] for s in measured.provenance["slices"]}
+    assert len(blur) == 1
+    assert abs(blur.pop() - random_style(seed).blur_px) < 0.3
+    fig = scan_figures(bed, drawn, measured)
+    assert not misses(fig), fig
+    assert fig["bulk_error"] < 0.0045, fig
+
+
+@pytest.mark.parametrize("seed, passes", [(1038, False), (1006, True)])
+def test_tubes_that_change_as_the_wall_does_are_still_found(bench_beds, tmp_path, seed, passes):
+    # lathe marks and a light field new on each section change these styles' rod tubes half as
+    # much or more as their low-contrast packing changes (over the 0.5 a tube was allowed), and
+    # the still wall as much for its brightness (1038: a rod of the wall's grey; 1006: a rod
+    # brighter than the wall, changing more in proportion): measured against the wall, the
+    # three tubes are found where they are drawn. 1038's phases overlap, so that scan is flagged
+    # rather than refused; 1006 meets every target
+    bed = bench_beds["TA1"]
+    drawn, measured = _run(bed, tmp_path, "random", seed)
+    fig = scan_figures(bed, drawn, measured)
+    assert len(measured.inserts_mm) == 3
+    assert fig["tube_centre_mm"] <= 0.5, fig
+    assert fig["pixel_size_pct"] <= 0.3, fig
+    conf = measured.provenance["confidence"]
+    if passes:
+        assert not misses(fig), fig
+    else:
+        assert misses(fig) and conf["level"] == "low"
+        assert any(r.startswith("phases overlap") for r in conf["reasons"]), conf["reasons"]
