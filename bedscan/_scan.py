@@ -321,7 +321,7 @@ def _segment_stack(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: f
             return segment_slice(reg, pack, stats_mask, threshold=threshold, denoise_px=denoise_px,
                                  illumination_degree=illumination_degree, min_area_px=min_area,
                                  delta_fraction=qa_delta, bright_solid=bright,
-                                 bubble_area_px=bubble_area), bleed
+                                 bubble_area_px=bubble_area, axis=wall.ref), bleed
         except ValueError as exc:
             raise ScanError(f"{label(k)}: cannot segment ({exc})") from None
 

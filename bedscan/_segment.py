@@ -24,6 +24,31 @@ tubes, a few pixels clear of both):
    blurred edge the midpoint is where the true boundary lies, so areas are
    unbiased by blur, unlike Otsu's threshold, which moves with the phase
    proportions. A manual threshold (in corrected 0..1 units) overrides it.
+
+   **Lathe marks** (:func:`_lathe_levels`): a faced section carries the
+   lathe's concentric marks, which scale the light as a function of the
+   distance from the section's axis only, in rings a pixel or two wide that
+   no low-order surface follows; where the phase contrast is low they turn
+   whole rings of resin into pellet and of pellet into resin. Each phase's
+   level surface is therefore multiplied by its own radial profile (the
+   pellets carry marks of their own besides the face's): the median, in
+   1-px rings about the wall's centre, of the calm pixels' ratio to their
+   phase's surface, with the profile's median set to 1 so the surfaces keep
+   the levels, and rings where a phase is scarce (under a fifth of the
+   ring's samples) interpolated from their neighbours.
+
+   **Overlapping phases** (:func:`_mixture_surfaces`): when more than
+   :data:`MIXTURE_OVERLAP` of the calm samples lie close to the threshold,
+   a hard split fits each phase's surface to a truncated class: the pixels
+   of each phase beyond the threshold are counted with the other, which
+   pulls both levels towards the threshold, the smaller class's (the resin
+   in the bulk) more, so the midway threshold moves into the larger class
+   and dim pellets are lost. The surfaces are then refitted as a two-phase
+   mixture (EM: each sample counts for each phase by the posterior of a
+   Gaussian of that phase's own spread), which uses every pixel of a phase
+   however close to the threshold it lies. Only then: with distinct phases
+   the two fits agree and the hard split stays. The overlap reported is the
+   hard split's (what the photograph shows).
 5. **Cleanup**: solid specks and void holes smaller than ``min_area_px``
    are removed, and so are **bubbles**: small round components of the solid
    phase's side that lie wholly in void (air pores in the resin, which can
@@ -44,6 +69,15 @@ from ._geometry import gradient_magnitude
 
 __all__ = ["SliceSegmentation", "segment_slice", "packing_masks", "colour_weights", "phase_plane",
            "solid_side", "fisher_ratio", "OVERLAP_BAND"]
+
+MIXTURE_OVERLAP = 0.06
+"""Share of the calm samples near the threshold (see :attr:`SliceSegmentation.overlap`) above which
+the phase surfaces are refitted as a mixture (:func:`_mixture_surfaces`)."""
+MIXTURE_STEPS = 15
+"""EM rounds of :func:`_mixture_surfaces`."""
+
+MIN_SHARE = 0.2
+"""Least share of a ring's calm samples a phase needs for its own lathe-profile value there."""
 
 OVERLAP_BAND = 0.25
 """Half-width, as a share of the local phase contrast, of the band about the threshold in which
@@ -247,7 +281,7 @@ def _poly_field(coef: np.ndarray, shape: tuple[int, int], degree: int) -> np.nda
 
 
 def _two_level_fields(vals: np.ndarray, jj: np.ndarray, ii: np.ndarray, shape: tuple[int, int],
-                      t: float, degree: int) -> tuple[np.ndarray, np.ndarray] | None:
+                      t: float, degree: int, em_steps: int = 0) -> tuple[np.ndarray, np.ndarray] | None:
     """Dark and bright phase levels as smooth surfaces (least squares on the calm samples)."""
     A = _design(jj.astype(np.float64), ii.astype(np.float64), shape, degree)
     tv = np.full(vals.shape, t)
@@ -260,6 +294,8 @@ def _two_level_fields(vals: np.ndarray, jj: np.ndarray, ii: np.ndarray, shape: t
         c0 = _solve(a0.T @ a0, a0.T @ vals[~hi])
         c1 = _solve(a1.T @ a1, a1.T @ vals[hi])
         tv = 0.5 * (A @ c0 + A @ c1)
+    if em_steps > 0:
+        c0, c1 = _mixture_surfaces(vals, A, c0, c1, em_steps)
     lo_map, hi_map = _poly_field(c0, shape, degree), _poly_field(c1, shape, degree)
     gap = hi_map - lo_map
     med = float(np.median(A @ c1 - A @ c0))
@@ -269,6 +305,116 @@ def _two_level_fields(vals: np.ndarray, jj: np.ndarray, ii: np.ndarray, shape: t
     mid = 0.5 * (hi_map + lo_map)
     gap = np.maximum(gap, 0.2 * med)
     return mid - 0.5 * gap, mid + 0.5 * gap
+
+
+def _mixture_surfaces(vals: np.ndarray, A: np.ndarray, c0: np.ndarray, c1: np.ndarray,
+                      steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Two phase surfaces refitted as a two-component mixture (EM), from a hard split's fits.
+
+    Each sample is grey = its phase's surface + that phase's scatter (Gaussian,
+    its own spread), the phase shares a mixing weight; the E step gives each
+    sample its posterior of being the bright phase, the M step refits each
+    surface by least squares weighted by those posteriors, and the spreads and
+    weight from the weighted residuals. Unlike a hard split's fits, which are of
+    classes truncated at the threshold, the surfaces then stay at the phases'
+    own levels where their grey distributions overlap.
+    """
+    mu0, mu1 = A @ c0, A @ c1
+    hi = np.abs(vals - mu1) < np.abs(vals - mu0)
+    s0 = max(float(np.sqrt(np.mean((vals[~hi] - mu0[~hi]) ** 2))), 1e-4) if (~hi).any() else 1e-2
+    s1 = max(float(np.sqrt(np.mean((vals[hi] - mu1[hi]) ** 2))), 1e-4) if hi.any() else 1e-2
+    p1 = float(np.clip(hi.mean(), 0.02, 0.98))
+    for _ in range(steps):
+        l0 = np.log(1 - p1) - np.log(s0) - 0.5 * ((vals - mu0) / s0) ** 2
+        l1 = np.log(p1) - np.log(s1) - 0.5 * ((vals - mu1) / s1) ** 2
+        r1 = 1.0 / (1.0 + np.exp(np.clip(l0 - l1, -50, 50)))
+        r0 = 1.0 - r1
+        if r0.sum() < 3 * A.shape[1] or r1.sum() < 3 * A.shape[1]:
+            break
+        c0 = _solve(A.T @ (A * r0[:, None]), A.T @ (r0 * vals))
+        c1 = _solve(A.T @ (A * r1[:, None]), A.T @ (r1 * vals))
+        mu0, mu1 = A @ c0, A @ c1
+        s0 = max(float(np.sqrt(np.sum(r0 * (vals - mu0) ** 2) / r0.sum())), 1e-4)
+        s1 = max(float(np.sqrt(np.sum(r1 * (vals - mu1) ** 2) / r1.sum())), 1e-4)
+        p1 = float(np.clip(r1.mean(), 0.02, 0.98))
+    return c0, c1
+
+
+def _bin_medians(b: np.ndarray, v: np.ndarray, n_bins: int, min_count: int,
+                 usable: np.ndarray) -> np.ndarray:
+    """Median of ``v`` in each integer bin ``b``; bins with fewer than ``min_count`` values or not
+    ``usable`` are interpolated from the others (all 0 when none is left)."""
+    out = np.zeros(n_bins)
+    if b.size == 0:
+        return out
+    order = np.lexsort((v, b))
+    bs, vs = b[order], v[order]
+    starts = np.searchsorted(bs, np.arange(n_bins), "left")
+    ends = np.searchsorted(bs, np.arange(n_bins), "right")
+    cnt = ends - starts
+    ok = (cnt >= min_count) & usable
+    if not ok.any():
+        return out
+    lo_i = starts + (cnt - 1) // 2
+    hi_i = starts + cnt // 2
+    out[ok] = 0.5 * (vs[lo_i[ok]] + vs[hi_i[ok]])
+    idx = np.arange(n_bins)
+    out[~ok] = np.interp(idx[~ok], idx[ok], out[ok])
+    return out
+
+
+def _lathe_levels(g: np.ndarray, grad: np.ndarray, stats_mask: np.ndarray, axis: tuple[float, float],
+                  lo_map: np.ndarray, hi_map: np.ndarray, steps: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Each phase's level surface times its own profile in the distance from the section's axis.
+
+    Lathe marks are concentric about the axis and multiply the light, so for
+    each phase the profile is the median, per 1-px ring about ``axis``, of the
+    calm samples' log ratio to that phase's surface (classes from the midway
+    threshold, ``steps`` rounds). A ring where a phase has under 25 samples or
+    under :data:`MIN_SHARE` of the ring's takes its value from its neighbours
+    (a few tails of the other phase would set it); each profile's median over
+    its phase's samples is set to 0, so the profile carries the rings and the
+    surfaces keep the levels. Returns the two surfaces, profiles applied.
+    """
+    h, w = g.shape
+    yy, xx = np.nonzero(stats_mask)
+    gv = grad[yy, xx]
+    keep = gv <= np.quantile(gv, 0.6) if gv.size else np.zeros(0, bool)
+    yy, xx = yy[keep], xx[keep]
+    r_all = np.hypot(np.arange(h, dtype=np.float32)[:, None] - np.float32(axis[0]),
+                     np.arange(w, dtype=np.float32)[None, :] - np.float32(axis[1]))
+    width = 1.0
+    rb_all = np.minimum((r_all / width).astype(np.int64), int(r_all.max() / width) + 1)
+    n_bins = int(rb_all.max()) + 1
+    rb = rb_all[yy, xx]
+    v = g[yy, xx].astype(np.float64)
+    lo0, hi0 = lo_map[yy, xx].astype(np.float64), hi_map[yy, xx].astype(np.float64)
+    l0 = np.zeros(n_bins)
+    l1 = np.zeros(n_bins)
+    for _ in range(steps):
+        lo_v, hi_v = lo0 * np.exp(l0[rb]), hi0 * np.exp(l1[rb])
+        bright = v > 0.5 * (lo_v + hi_v)
+        n_all = np.bincount(rb, minlength=n_bins)
+        n_hi = np.bincount(rb[bright], minlength=n_bins)
+        l0 = _bin_medians(rb[~bright], np.log(np.maximum(v[~bright], 1e-4) / lo0[~bright]), n_bins, 25,
+                          n_all - n_hi >= MIN_SHARE * n_all)
+        l1 = _bin_medians(rb[bright], np.log(np.maximum(v[bright], 1e-4) / hi0[bright]), n_bins, 25,
+                          n_hi >= MIN_SHARE * n_all)
+        if (~bright).any():
+            l0 -= float(np.median(l0[rb[~bright]]))
+        if bright.any():
+            l1 -= float(np.median(l1[rb[bright]]))
+    f0 = np.exp(l0[rb_all]).astype(np.float32)
+    f1 = np.exp(l1[rb_all]).astype(np.float32)
+    return lo_map * f0, hi_map * f1
+
+
+def _overlap(vals: np.ndarray, jj: np.ndarray, ii: np.ndarray, lo: np.ndarray | float,
+             hi: np.ndarray | float) -> float:
+    """Share of the samples within :data:`OVERLAP_BAND` of the local contrast of the midway threshold."""
+    lo_v = lo[jj, ii] if isinstance(lo, np.ndarray) else lo
+    hi_v = hi[jj, ii] if isinstance(hi, np.ndarray) else hi
+    return float(np.mean(np.abs(vals - 0.5 * (lo_v + hi_v)) < OVERLAP_BAND * np.abs(hi_v - lo_v)))
 
 
 def _levels(values: np.ndarray, t: float) -> tuple[float, float]:
@@ -326,7 +472,8 @@ def segment_slice(grey: np.ndarray, pack: np.ndarray, stats_mask: np.ndarray, *,
                   threshold: float | None = None, denoise_px: float = 0.7,
                   illumination_degree: int = 3, min_area_px: int = 6,
                   delta_fraction: float = 0.05, bright_solid: bool = True,
-                  bubble_area_px: float = 0.0) -> SliceSegmentation:
+                  bubble_area_px: float = 0.0, axis: tuple[float, float] | None = None
+                  ) -> SliceSegmentation:
     """Segment one registered grey section into solid and void.
 
     Parameters
@@ -353,6 +500,9 @@ def segment_slice(grey: np.ndarray, pack: np.ndarray, stats_mask: np.ndarray, *,
     bubble_area_px : float, optional
         Round components of the solid's side smaller than this that lie
         wholly in void are bubbles and count as void (0 = none).
+    axis : (float, float), optional
+        The section's axis (row, column; the wall's centre): the phase levels
+        then carry a radial profile about it (lathe marks). None: no profile.
 
     Returns
     -------
@@ -421,11 +571,24 @@ def segment_slice(grey: np.ndarray, pack: np.ndarray, stats_mask: np.ndarray, *,
     cmap: np.ndarray | float = abs(contrast)
     lo_lv: np.ndarray | float = m0
     hi_lv: np.ndarray | float = m1
+    overlap = float("nan")
     if threshold is None and illumination_degree > 0 and contrast > 0:
         # light that adds (glare, flare) as well as multiplies: each phase's level is its own
         # smooth surface, and the threshold the surface midway between them
         fields = _two_level_fields(vals, jj, ii, shape, t, illumination_degree + 1)
+        if fields is not None and axis is not None:
+            fields = _lathe_levels(g, grad, stats_mask, axis, *fields)
         if fields is not None:
+            overlap = _overlap(vals, jj, ii, *fields)
+            if overlap > MIXTURE_OVERLAP:
+                # the classes overlap: a hard split's class fits are pulled towards the threshold
+                # (more so the smaller class's), so the levels are refitted as a mixture
+                mixed = _two_level_fields(vals, jj, ii, shape, t, illumination_degree + 1,
+                                          em_steps=MIXTURE_STEPS)
+                if mixed is not None and axis is not None:
+                    mixed = _lathe_levels(g, grad, stats_mask, axis, *mixed)
+                if mixed is not None:
+                    fields = mixed
             lo_map, hi_map = fields
             tmap = 0.5 * (lo_map + hi_map)
             cmap = hi_map - lo_map
@@ -434,13 +597,8 @@ def segment_slice(grey: np.ndarray, pack: np.ndarray, stats_mask: np.ndarray, *,
             t = float(np.median(tmap[pack])) if pack.any() else t
             delta = float(np.median(dmap[pack])) if pack.any() else delta
             m0, m1 = float(np.median(lo_map[pack])), float(np.median(hi_map[pack]))
-    overlap = float("nan")
-    if threshold is None and contrast > 0:
-        # pixels away from edges should sit at their phase's level: a share of them close to the
-        # threshold means the phases overlap (a dim pellet, a pale resin patch), not blur
-        tv = tmap[jj, ii] if isinstance(tmap, np.ndarray) else tmap
-        cv = cmap[jj, ii] if isinstance(cmap, np.ndarray) else cmap
-        overlap = float(np.mean(np.abs(vals - tv) < OVERLAP_BAND * cv))
+    if threshold is None and contrast > 0 and not np.isfinite(overlap):
+        overlap = _overlap(vals, jj, ii, m0, m1)
     # the sensitivity masks skip the speck cleanup (it moves the voidage by ~1e-4); "minus"
     # moves the threshold by delta towards the void level (more solid), "plus" away from it
     if bright_solid:

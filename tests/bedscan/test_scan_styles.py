@@ -140,3 +140,17 @@ def test_tubes_that_change_as_the_wall_does_are_still_found(bench_beds, tmp_path
     else:
         assert misses(fig) and conf["level"] == "low"
         assert any(r.startswith("phases overlap") for r in conf["reasons"]), conf["reasons"]
+
+
+@pytest.mark.parametrize("seed, bed_name", [(1010, "TA1"), (1047, "OA2")])
+def test_low_contrast_sections_with_lathe_marks_meet_the_targets(bench_beds, tmp_path, seed, bed_name):
+    # low phase contrast (a sixth to a third of the grey range) under lathe marks, grain and
+    # dim pellets: the phase levels follow the rings about the axis (1010's phases then no longer
+    # overlap), and 1047's, still overlapping, are refitted as a mixture; both meet every target
+    # (before: bulk voidage 0.0115 and 0.0066 too high, flagged)
+    bed = bench_beds[bed_name]
+    drawn, measured = _run(bed, tmp_path, "random", seed)
+    fig = scan_figures(bed, drawn, measured)
+    assert not misses(fig), fig
+    overlap = measured.provenance["confidence"]["phase_overlap_median"]
+    assert (overlap < 0.06) if seed == 1010 else (overlap > 0.06), overlap

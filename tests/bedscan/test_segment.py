@@ -135,3 +135,31 @@ def test_dim_pellets_show_as_phase_overlap():
     img = cv2.GaussianBlur(disc_image(shape, _spread_discs([0.9, 0.5, 0.9]), 0.3, supersample=4),
                            (0, 0), 1.0)
     assert segment_slice(img, pack, stats).overlap > OVERLAP_MAX
+
+
+def test_lathe_rings_about_the_axis_are_taken_out_of_the_phase_levels():
+    # concentric marks multiply the light by 1 +- 0.1 in rings a pixel or two wide, against a
+    # phase contrast of a third of the resin's grey: with the section's axis given, each phase's
+    # level follows the rings (0.012 of the pixels on the wrong side, 0.021 without the axis, where
+    # whole rings change sides)
+    shape = (200, 200)
+    rng = np.random.default_rng(0)
+    discs = [(rng.uniform(30, 170), rng.uniform(30, 170), rng.uniform(6, 14), 0.42) for _ in range(30)]
+    img = disc_image(shape, discs, 0.3, supersample=4)
+    truth = disc_image(shape, discs, 0.0, supersample=4) / 0.42
+    r = np.hypot(*(np.mgrid[0:200, 0:200] - 99.5))
+    prof = cv2.GaussianBlur(rng.normal(0, 1, (1, 1200)).astype(np.float32), (0, 0), 4.0)[0]
+    prof /= prof.std()
+    rings = np.interp(r.ravel() * 4, np.arange(prof.size), prof).reshape(shape).astype(np.float32)
+    lit = cv2.GaussianBlur(img * (1 + 0.1 * rings), (0, 0), 1.0) + rng.normal(0, 0.01, shape).astype(np.float32)
+    pack, _ = packing_masks(shape, (99.5, 99.5), 95.0, [])
+    stats, _ = packing_masks(shape, (99.5, 99.5), 95.0, [], margin_px=3)
+    share = float(truth[pack].mean())
+    with_axis = segment_slice(lit, pack, stats, axis=(99.5, 99.5))
+    without = segment_slice(lit, pack, stats)
+    wrong = [float(np.mean(s.solid[pack] != (truth[pack] > 0.5))) for s in (with_axis, without)]
+    err = [abs(float(s.solid[pack].mean()) - share) for s in (with_axis, without)]
+    assert err[0] < 0.004 and err[1] > 0.006
+    assert wrong[0] < 0.65 * wrong[1]
+    assert with_axis.overlap < 0.25 * without.overlap
+
