@@ -355,8 +355,8 @@ def trimmed_circle_fit(y: np.ndarray, x: np.ndarray, *, radius: float | None = N
     c = fit_circle(y, x, radius=radius, init=init)
     for _ in range(rounds):
         res = np.hypot(y - c[0], x - c[1]) - c[2]
-        mad = _MAD * float(np.median(np.abs(res - np.median(res))))
-        ok = np.abs(res - np.median(res)) <= max(3.0 * mad, floor_px)
+        dev = np.abs(res - np.median(res))
+        ok = dev <= max(3.0 * (_MAD * float(np.median(dev))), floor_px)
         if np.count_nonzero(ok) < 8:
             return None
         c = fit_circle(y[ok], x[ok], radius=radius, init=c)
