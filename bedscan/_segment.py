@@ -600,10 +600,11 @@ def segment_slice(grey: np.ndarray, pack: np.ndarray, stats_mask: np.ndarray, *,
         # smooth surface, and the threshold the surface midway between them
         fields = _two_level_fields(vals, jj, ii, shape, t, illumination_degree + 1)
         rings = False
-        if fields is not None and axis is not None and _overlap(vals, jj, ii, *fields) > LATHE_OVERLAP:
-            fields, rings = _lathe_levels(g, grad, stats_mask, axis, *fields), True
         if fields is not None:
             overlap = _overlap(vals, jj, ii, *fields)
+            if axis is not None and overlap > LATHE_OVERLAP:
+                fields, rings = _lathe_levels(g, grad, stats_mask, axis, *fields), True
+                overlap = _overlap(vals, jj, ii, *fields)
             if overlap > MIXTURE_OVERLAP:
                 # the classes overlap: a hard split's class fits are pulled towards the threshold
                 # (more so the smaller class's), so the levels are refitted as a mixture
