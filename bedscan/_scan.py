@@ -81,7 +81,8 @@ def scan(sections: Sectionish, *, particle_mm: float, column_mm: float = 80.0,
     solid : {"auto", "bright", "dark"}, optional
         Whether the pellets are the bright or the dark phase; ``auto``
         decides from the stack (the phase that gains share going inwards
-        from the wall) and records the decision and its margin.
+        from the wall, on three sections segmented with the light corrected)
+        and records the decision and its margin.
     geometry : path-like, optional
         A geometry record (``geometry.json`` of a QA folder, possibly
         corrected by hand): its wall circles, rotations and tubes are used
@@ -235,13 +236,13 @@ def _project(img: np.ndarray, weights: np.ndarray) -> np.ndarray:
 
 
 def _phase_samples(secs: Sections, wall: WallFit, tubes: TubeFit, pixel_mm: float,
-                   particle_mm: float) -> tuple[np.ndarray, np.ndarray]:
-    """Colour samples of the packing space on up to 8 slices, and which lie next to the wall."""
+                   particle_mm: float) -> np.ndarray:
+    """Colour samples of the packing space on up to 8 slices, next to the wall and in the bulk."""
     shape = secs.shape
     r = wall.radius_px
     rng = np.random.default_rng(0)
     near_in = max(1.2 / pixel_mm, 6.0)
-    vals, near = [], []
+    vals = []
     jj = np.arange(shape[0], dtype=np.float64)[:, None]
     ii = np.arange(shape[1], dtype=np.float64)[None, :]
     for k in np.unique(np.linspace(0, len(secs) - 1, min(len(secs), 8)).round().astype(int)):
@@ -252,16 +253,27 @@ def _phase_samples(secs: Sections, wall: WallFit, tubes: TubeFit, pixel_mm: floa
         is_near = (d <= near_in) & sm
         bulk = (d >= max(particle_mm / pixel_mm, 0.2 * r)) & sm
         img = secs.images[k].reshape(shape[0], shape[1], -1)
-        for mask, flag in ((is_near, True), (bulk, False)):
+        for mask in (is_near, bulk):
             px = img[mask]
             if px.shape[0] == 0:
                 continue
             take = rng.choice(px.shape[0], size=min(px.shape[0], 2500), replace=False)
             vals.append(px[take])
-            near.append(np.full(take.size, flag))
     if not vals:
-        return np.zeros((0, secs.channels)), np.zeros(0, bool)
-    return np.concatenate(vals), np.concatenate(near)
+        return np.zeros((0, secs.channels))
+    return np.concatenate(vals)
+
+
+def _side_bands(shape: tuple[int, int], ref: tuple[float, float], r_px: float, stats_mask: np.ndarray,
+                pixel_mm: float, particle_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    """The packing next to the wall (within 1.2 mm, at least 6 px) and the bulk (a pellet
+    diameter and a fifth of the radius in), of the registered frame."""
+    jj = np.arange(shape[0], dtype=np.float64)[:, None]
+    ii = np.arange(shape[1], dtype=np.float64)[None, :]
+    d = r_px - np.hypot(jj - ref[0], ii - ref[1])
+    near = (d <= max(1.2 / pixel_mm, 6.0)) & stats_mask
+    bulk = (d >= max(particle_mm / pixel_mm, 0.2 * r_px)) & stats_mask
+    return near, bulk
 
 
 def _segment_stack(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: float,
@@ -277,21 +289,17 @@ def _segment_stack(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: f
     stats_mask, _ = packing_masks((h, w), wall.ref, wall.radius_px, tubes_full, margin_px=3.0)
     if not stats_mask.any():
         raise ScanError(f"{where}: no packing space left inside the wall and tubes")
-    samples, near = _phase_samples(secs, wall, tubes, pixel_mm, particle_mm)
+    samples = _phase_samples(secs, wall, tubes, pixel_mm, particle_mm)
     if samples.shape[0] < 50:
         raise ScanError(f"{where}: too little packing space inside the wall to measure the phases")
     if secs.channels == 3:
         weights, separation = colour_weights(samples)
-        grey_s = samples @ weights
     else:
         weights = np.ones(1)
         grey_s = samples[:, 0]
         from skimage.filters import threshold_otsu
         separation = fisher_ratio(grey_s, grey_s > threshold_otsu(grey_s)) if np.ptp(grey_s) > 0 else 0.0
-    bright, margin = solid_side(grey_s, near)
-    decided = "auto"
-    if solid != "auto":
-        bright, decided = solid == "bright", "given"
+    decided = "auto" if solid == "auto" else "given"
     min_area = max(1, int(round(math.pi / 4 * (min_feature_mm / pixel_mm) ** 2)))
     bubble_area = math.pi / 4 * (bubble_mm / pixel_mm) ** 2 if bubble_mm > 0 else 0.0
     phase = np.empty((n, h, w), np.uint8)
@@ -313,19 +321,29 @@ def _segment_stack(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: f
               if sg is not None]
     blur = float(np.median(sigmas)) if sigmas else None
 
-    def segmented(k: int) -> tuple[Any, float | None]:
+    def segmented(k: int, bright_solid: bool) -> tuple[Any, float | None]:
         reg = registered(k)
         reg, bleed = _unbleed_wall(reg, wall.ref, wall.radius_px, pack, sigma=blur) \
             if blur is not None else (reg, None)
         try:
             return segment_slice(reg, pack, stats_mask, threshold=threshold, denoise_px=denoise_px,
                                  illumination_degree=illumination_degree, min_area_px=min_area,
-                                 delta_fraction=qa_delta, bright_solid=bright,
+                                 delta_fraction=qa_delta, bright_solid=bright_solid,
                                  bubble_area_px=bubble_area, axis=wall.ref), bleed
         except ValueError as exc:
             raise ScanError(f"{label(k)}: cannot segment ({exc})") from None
 
-    for k, (seg, bleed) in enumerate(in_order(segmented, n)):
+    if solid == "auto":
+        # the side is decided on segmented sections (light corrected), not on the raw greys:
+        # glare and uneven light move a raw split far from the phases' own
+        near, bulk = _side_bands((h, w), wall.ref, wall.radius_px, stats_mask, pixel_mm, particle_mm)
+        side = np.unique(np.linspace(0, n - 1, min(n, 3)).round().astype(int))
+        brights = [seg.solid for seg, _ in in_order(lambda i: segmented(side[i], True), len(side))]
+        bright, margin = solid_side(np.stack(brights), near, bulk)
+    else:
+        bright, margin = solid == "bright", 0.0
+
+    for k, (seg, bleed) in enumerate(in_order(lambda i: segmented(i, bright), n)):
         flags = wall.flags[k]
         if seg.automatic and not (np.isfinite(seg.level_void) and np.isfinite(seg.level_solid)):
             flags.append("one-phase")
@@ -512,7 +530,8 @@ def _assemble(secs: Sections, wall: WallFit, tubes: TubeFit, seg: _Segmented, pi
                              "non-negative channel weights maximising Fisher's ratio of the two phases"),
         "solid": {"pellets": "bright" if seg.bright else "dark", "decided": seg.decided,
                   "margin": seg.margin,
-                  "rule": "the phase that gains share from the wall (first ~1 mm) to the bulk"},
+                  "rule": ("the phase that gains share from the wall (first ~1 mm) to the bulk, on three "
+                           "sections segmented with the light corrected")},
         "bubbles": {"max_mm": params["bubble_mm"], "removed": seg.bubbles,
                     "rule": "round components of the pellets' side wholly in void count as void"},
         "threshold_mode": "automatic (midpoint of phase levels)" if params["threshold"] is None else "manual",

@@ -214,22 +214,22 @@ def colour_weights(samples: np.ndarray, step: float = 0.05) -> tuple[np.ndarray,
     return w, fisher_ratio(x @ w, lab2)
 
 
-def solid_side(values: np.ndarray, near_wall: np.ndarray) -> tuple[bool, float]:
+def solid_side(bright: np.ndarray, near_wall: np.ndarray, bulk: np.ndarray) -> tuple[bool, float]:
     """Whether the pellets are the bright phase, and the margin of the decision.
 
-    ``values`` are grey samples of the packing space, ``near_wall`` marks
-    those within about a millimetre of the wall. Next to a wall the packing
-    is mostly resin (the voidage runs to 1 at the wall), while in the bulk it
-    is mostly pellets (voidage about 0.4): the phase that gains share going
-    inwards from the wall is the solid. The margin is the difference between
-    the bright phase's share in the bulk and next to the wall (positive:
-    pellets bright).
+    ``bright`` marks the bright phase of segmented sections (the light
+    corrected; one frame or a stack of them), ``near_wall`` the packing within
+    about a millimetre of the wall and ``bulk`` the packing a pellet diameter
+    or more from it (masks of one frame). Next to a
+    wall the packing is mostly resin (the voidage runs to 1 at the wall),
+    while in the bulk it is mostly pellets (voidage about 0.4): the phase that
+    gains share going inwards from the wall is the solid. The margin is the
+    difference between the bright phase's share in the bulk and next to the
+    wall (positive: pellets bright).
     """
-    t = threshold_otsu(values) if np.ptp(values) > 0 else float(values.mean())
-    bright = values > t
-    if near_wall.sum() < 20 or (~near_wall).sum() < 20:
+    if near_wall.sum() < 20 or bulk.sum() < 20:
         return True, 0.0
-    d = float(bright[~near_wall].mean() - bright[near_wall].mean())
+    d = float(bright[..., bulk].mean() - bright[..., near_wall].mean())
     return d >= 0, d
 
 

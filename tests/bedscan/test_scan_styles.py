@@ -154,3 +154,18 @@ def test_low_contrast_sections_with_lathe_marks_meet_the_targets(bench_beds, tmp
     assert not misses(fig), fig
     overlap = measured.provenance["confidence"]["phase_overlap_median"]
     assert (overlap < 0.06) if seed == 1010 else (overlap > 0.06), overlap
+
+
+def test_the_pellets_side_is_decided_on_sections_with_the_light_corrected(bench_beds, tmp_path):
+    # grey pellets darker than the resin under strong glare (0.26) and uneven light: split on the
+    # raw greys, the glare's bright patch near the wall read as resin's and the bulk's dim light
+    # as pellets', so the pellets were taken for the bright phase and the bed came out inverted
+    # (bulk voidage 0.11 off, flagged); split after the light correction they are dark
+    seed = 1056
+    bed = bench_beds["TA1"]
+    drawn, measured = _run(bed, tmp_path, "random", seed)
+    solid = measured.provenance["solid"]
+    assert solid["pellets"] == "dark" and solid["decided"] == "auto"
+    assert solid["margin"] < -0.2, solid
+    fig = scan_figures(bed, drawn, measured)
+    assert not misses(fig), fig

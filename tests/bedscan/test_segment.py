@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from bedscan._scan import OVERLAP_MAX
-from bedscan._segment import colour_weights, packing_masks, segment_slice
+from bedscan._segment import colour_weights, packing_masks, segment_slice, solid_side
 
 from .naive_circle import disc_image
 
@@ -89,6 +89,21 @@ def test_colour_weights_follow_the_resin_lead_axis():
     assert w.sum() == pytest.approx(1.0) and (w >= 0).all()
     assert w[2] > w[1] > w[0]  # blue separates amber resin from grey lead best
 
+
+
+@pytest.mark.parametrize("pellets_bright", [True, False])
+def test_solid_side_is_the_phase_that_gains_share_going_inwards(pellets_bright):
+    # a bright-phase mask of three sections: next to the wall 15 % pellets, in the bulk 60 %
+    rng = np.random.default_rng(3)
+    yy, xx = np.mgrid[:120, :120]
+    d = 55.0 - np.hypot(yy - 59.5, xx - 59.5)
+    near, bulk = (d >= 0) & (d <= 4), d >= 12
+    pellet = np.where(near, rng.random((3, 120, 120)) < 0.15, rng.random((3, 120, 120)) < 0.6)
+    bright, margin = solid_side(pellet if pellets_bright else ~pellet, near, bulk)
+    assert bright is pellets_bright
+    assert margin == pytest.approx(0.45 if pellets_bright else -0.45, abs=0.03)
+    # too few pixels next to the wall to decide: bright, with no margin
+    assert solid_side(pellet, near & (yy < 2), bulk) == (True, 0.0)
 
 
 def _spread_discs(levels):
