@@ -47,6 +47,10 @@ circle of the tube's radius there (see ``_follow_tube``)."""
 ROUGHNESS_MAX = 0.1
 """Largest band roughness (over the phase contrast) of the material just outside the inner wall."""
 
+WALL_BAND_MAX = 0.25
+"""Widest wall, as a share of the inner radius, that the change map's circle may have taken for
+packing: the inner wall's steps are sought from that far inside the circle."""
+
 STILL_BAND_MAX = 0.03
 """Widest still band just inside the fitted wall, as a share of its radius (the packing reaches
 the wall; a wall 3 mm thick on an 80 mm column is 0.075 of the radius)."""
@@ -151,15 +155,28 @@ def _coarse_from_stack(secs: Sections, s: float, smooth: float, label: Callable[
     if found is None:
         return None
     (cy, cx, r), _support = found
-    cands = wall_steps(mean, cy, cx, r, scale=sc, start_px=4 + 8 * s)
+    # a wall that changes from section to section as the packing does (lathe marks, a thin wall
+    # moving with the sections' rotation) puts the change map's circle out to the wall's outer
+    # rim: the steps are sought from a quarter of the radius in (a wall 10 mm thick on 80 mm)
+    cands = wall_steps(mean, cy, cx, r, scale=sc, start_px=max(4 + 8 * s, WALL_BAND_MAX * r))
     contrast = 2.0 * float(np.median(change[change > np.percentile(change, 60)]))
     probe = np.unique(np.linspace(0, len(secs) - 1, min(len(secs), 5)).round().astype(int))
     good_steps = []
     for j, c in enumerate(cands):
         up = 4 + 4 * s if j + 1 == len(cands) else min(4 + 4 * s, 0.5 * (cands[j + 1] - c))
-        fits = [refine_edge_circle(planes[k], cy, cx, c, inner_px=4 + 2 * s, outer_px=up)
-                for k in probe]
-        good = [(k, f) for k, f in zip(probe, fits) if f is not None]
+        ccy, ccx = cy, cx
+        for _ in range(3):
+            fits = [refine_edge_circle(planes[k], ccy, ccx, c, inner_px=4 + 2 * s, outer_px=up)
+                    for k in probe]
+            good = [(k, f) for k, f in zip(probe, fits) if f is not None]
+            if len(good) < max(1, len(probe) // 2 + 1):
+                break
+            # the change map's centre is off where little of the packing's edge changes: the
+            # sections' own circles, taken as the new start, until it stays within a pixel
+            my, mx = np.median([[f.cy, f.cx] for _, f in good], axis=0)
+            if math.hypot(my - ccy, mx - ccx) <= 1.0:
+                break
+            ccy, ccx = float(my), float(mx)
         if len(good) < max(1, len(probe) // 2 + 1):
             continue
         sup = float(np.median([f.support for _, f in good]))
@@ -168,7 +185,7 @@ def _coarse_from_stack(secs: Sections, s: float, smooth: float, label: Callable[
                                                 outer_px=2 + 3 * s) for k, f in good])) / max(contrast, 1e-6)
         if sup < 0.5 or rms > 1.0:
             continue
-        good_steps.append((cy, cx, c, up, rough))
+        good_steps.append((ccy, ccx, c, up, rough))
     if not good_steps:
         return None
     # the innermost step whose outside band is uniform (one material): a ring of pellets next

@@ -72,11 +72,11 @@ def bench_beds():
             "OA2": procedural_bed(height_mm=24.0, slice_mm=3.0, pixel_mm=0.2, particle_mm=5.3, n_tubes=1, rng=3)}
 
 
-@pytest.mark.parametrize("seed, bed_name, section", [(1042, "TA1", "section_004.jpg"),
+@pytest.mark.parametrize("seed, bed_name, section", [(1070, "TA1", "section_004.jpg"),
                                                       (1045, "OA2", "section_006.jpg")])
 def test_a_section_without_its_own_wall_edge_takes_the_stacks_circle(bench_beds, tmp_path, seed,
                                                                       bed_name, section):
-    # these styles' pellets hide the wall's edge on one section (a third of the circle has an
+    # these styles' pellets hide the wall's edge on one section (under 45 % of the circle has an
     # edge): the wall is one still cylinder, so that section takes the stack's circle, re-centred
     # on what edge it has, and the scan says so instead of refusing the stack
     bed = bench_beds[bed_name]
@@ -169,3 +169,25 @@ def test_the_pellets_side_is_decided_on_sections_with_the_light_corrected(bench_
     assert solid["margin"] < -0.2, solid
     fig = scan_figures(bed, drawn, measured)
     assert not misses(fig), fig
+
+
+@pytest.mark.parametrize("seed", [1016, 1014])
+def test_a_light_wall_that_changes_as_the_packing_does_is_found_at_its_inner_edge(bench_beds, tmp_path,
+                                                                                 seed):
+    # white walls on a dark bench, marked by the lathe and lit anew on each section: 1016's wall
+    # is 3.8 mm thick and turns with the sections (1 degree), so the change map's circle reached
+    # its outer rim (pixel size 8.6 % off); 1014's is 9.6 mm thick and the change map's centre was
+    # 7 px off, so the circles fitted from it missed the inner edge and the outer one was taken
+    # (19 % off). The inner edge is now sought from a quarter of the radius inside the change
+    # map's circle, and each candidate's circle recentred on the sections' own fits
+    bed = bench_beds["TA1"]
+    drawn, measured = _run(bed, tmp_path, "random", seed)
+    fig = scan_figures(bed, drawn, measured)
+    assert fig["pixel_size_pct"] <= 0.3 and fig["wall_centre_px"] <= 0.5, fig
+    assert fig["tube_centre_mm"] <= 0.5, fig
+    conf = measured.provenance["confidence"]
+    if seed == 1016:
+        assert not misses(fig), fig
+    else:  # the geometry is right; the phases overlap, and the scan says so
+        assert conf["level"] == "low"
+        assert any(r.startswith("phases overlap") for r in conf["reasons"]), conf["reasons"]
