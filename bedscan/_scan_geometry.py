@@ -324,9 +324,10 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
                    smooth_px=smooth, quality=quality)
 
 
-STACK_WALL_MAX = 0.25
+STACK_WALL_MAX = 0.5
 """Largest share of the sections whose wall may be taken from the stack's circle (the wall is one
-cylinder, still from section to section) when their own edge is too weak for a circle."""
+cylinder, still from section to section) when their own edge is too weak for a circle of its own;
+each must still show that circle, re-centred with the radius known, on 70 % of its length."""
 
 
 def _fit_sections(planes: _Planes, n: int, cy: float, cx: float, r: float, inner: float,

@@ -72,21 +72,24 @@ def bench_beds():
             "OA2": procedural_bed(height_mm=24.0, slice_mm=3.0, pixel_mm=0.2, particle_mm=5.3, n_tubes=1, rng=3)}
 
 
-@pytest.mark.parametrize("seed, bed_name, section", [(1070, "TA1", "section_004.jpg"),
-                                                      (1045, "OA2", "section_006.jpg")])
+@pytest.mark.parametrize("seed, bed_name, sections", [
+    (1070, "TA1", ["section_004.jpg"]), (1045, "OA2", ["section_006.jpg"]),
+    (1026, "TA1", ["section_001.jpg", "section_004.jpg", "section_005.jpg"])])
 def test_a_section_without_its_own_wall_edge_takes_the_stacks_circle(bench_beds, tmp_path, seed,
-                                                                      bed_name, section):
-    # these styles' pellets hide the wall's edge on one section (under 45 % of the circle has an
-    # edge): the wall is one still cylinder, so that section takes the stack's circle, re-centred
-    # on what edge it has, and the scan says so instead of refusing the stack
+                                                                      bed_name, sections):
+    # these styles' pellets, glare or lathe marks hide the wall's edge on some sections (under
+    # 45 % of the circle has an edge; 1026: three of eight, where the gradient fallback had put
+    # two of them 14 and 19 px off): the wall is one still cylinder, so those sections take the
+    # stack's circle, re-centred on what edge they have, and the scan says so instead of refusing
     bed = bench_beds[bed_name]
     drawn, measured = _run(bed, tmp_path, "random", seed)
     fig = scan_figures(bed, drawn, measured)
     assert not misses(fig), fig
     prov = measured.provenance
-    assert [s["file"] for s in prov["slices"] if "wall-from-stack" in s["flags"]] == [section]
+    assert [s["file"] for s in prov["slices"] if "wall-from-stack" in s["flags"]] == sections
     assert prov["confidence"]["level"] == "low"
-    assert any(section in r and "stack's circle" in r for r in prov["confidence"]["reasons"])
+    assert any(all(f in r for f in sections) and "stack's circle" in r
+               for r in prov["confidence"]["reasons"])
 
 
 @pytest.mark.parametrize("seed", [1030, 1062])
