@@ -28,7 +28,9 @@ from ._geometry import CircleFit, coarse_wall, noise_sigma, refine_circle
 from ._load import ScanError, Sections
 from ._stackgeom import (CONSTANCY_MAX, _colour_gradient, COVERAGE_MIN, MIN_SECTIONS, STILLNESS_MAX, band_roughness,
                          WALL_STILL_CAP, StillDisc, change_map, edge_planes, measure_disc, packing_circle,
-                         refine_edge_circle, still_discs, wall_steps, _mean_patch, _subpixel_min)
+                         refine_edge_circle, section_point, section_shifts, section_turns, still_discs,
+                         wall_steps,
+                         _mean_patch, _subpixel_min)
 from ._threads import in_order
 
 __all__ = ["WallFit", "TubeFit", "fit_wall", "fit_tubes", "geometry_record", "read_geometry",
@@ -38,6 +40,9 @@ GEOMETRY_FORMAT = "bedscan-scan-geometry/1"
 
 TUBE_SCORE_MIN = 0.15
 """Smallest score of a tube (edge coverage x (1 - stillness) x symmetry; see ``StillDisc``)."""
+
+TURN_MIN_DEG = 0.25
+"""Smallest turn of a section (degrees) that is taken out when tubes are sought again."""
 
 FOLLOWED_MIN = 0.9
 """With more tube-like still discs than the tubes given, the smallest share of the sections on
@@ -217,7 +222,20 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
         try:
             fits, stack_wall = _fit_sections(planes, n, cy, cx, r, 4 + 2 * s, up, label, progress)
         except ScanError as exc:  # the gradient search below may still find it
-            first_error, coarse, fits = exc, None, []
+            first_error = exc
+        if first_error is not None or stack_wall:
+            # sections that move by more than the window (several px) miss their wall from the
+            # stack's one start: each starts again from where it lies against the others
+            shifts = section_shifts(secs.images)
+            my, mx = _common_centre(planes, shifts, cy, cx, r, 4 + 2 * s, up)
+            moved = _fit_sections(planes, n, my, mx, r, 4 + 2 * s, up, label, None, strict=False,
+                                  shifts=shifts)
+            if moved is not None and (first_error is not None or len(moved[1]) < len(stack_wall)):
+                fits, stack_wall = moved
+                first_error = None
+                method += ", each section started from its shift against the others"
+        if first_error is not None:
+            coarse, fits = None, []
     if coarse is not None:
         # the coarse circle came from a change map of the unregistered sections, where a thin
         # wall moving with the sections' shifts looks like packing; registered, the packing
@@ -332,21 +350,28 @@ each must still show that circle, re-centred with the radius known, on 70 % of i
 
 def _fit_sections(planes: _Planes, n: int, cy: float, cx: float, r: float, inner: float,
                   outer: float, label: Callable[[int], str], progress: ProgressFn | None,
-                  strict: bool = True) -> tuple[list[CircleFit], list[int]] | None:
-    """Every section's wall circle refined from the coarse ``(cy, cx, r)``, and the sections
-    whose edge is too weak for a circle (their failed fit kept, to take the stack's circle), while
-    at most :data:`STACK_WALL_MAX` of them fail and ``MIN_SECTIONS`` do not; else the first
-    failing section raises :class:`ScanError` (or, not ``strict``, None is returned)."""
+                  strict: bool = True, shifts: np.ndarray | None = None
+                  ) -> tuple[list[CircleFit], list[int]] | None:
+    """Every section's wall circle refined from the coarse ``(cy, cx, r)`` (moved by each
+    section's ``shifts``, if given), and the sections whose edge is too weak for a circle (their
+    failed fit kept, to take the stack's circle), while at most :data:`STACK_WALL_MAX` of them
+    fail and ``MIN_SECTIONS`` do not; else the first failing section raises :class:`ScanError`
+    (or, not ``strict``, None is returned)."""
     fits: list[CircleFit] = []
     weak: list[int] = []
     first: ScanError | None = None
-    for k, f in enumerate(in_order(lambda k: refine_edge_circle(planes[k], cy, cx, r, inner_px=inner,
-                                                              outer_px=outer), n)):
+    starts = np.zeros((n, 2)) if shifts is None else shifts
+
+    def fitted(k: int) -> CircleFit | None:
+        return refine_edge_circle(planes[k], cy + starts[k, 0], cx + starts[k, 1], r, inner_px=inner,
+                                  outer_px=outer)
+
+    for k, f in enumerate(in_order(fitted, n)):
         if f is None or f.support < 0.45 or f.rms_px > 1.5:
             first = first or _no_wall(label(k), f)
             if f is None:
-                f = CircleFit(cy=cy, cx=cx, r=r, rms_px=0.0, support=0.0, n_points=0,
-                              strength=0.0, polarity=0.0, level=0.0, strong_support=0.0)
+                f = CircleFit(cy=cy + starts[k, 0], cx=cx + starts[k, 1], r=r, rms_px=0.0, support=0.0,
+                              n_points=0, strength=0.0, polarity=0.0, level=0.0, strong_support=0.0)
             weak.append(k)
         fits.append(f)
         if progress is not None:
@@ -357,6 +382,29 @@ def _fit_sections(planes: _Planes, n: int, cy: float, cx: float, r: float, inner
         assert first is not None
         raise first
     return fits, weak
+
+
+def _common_centre(planes: _Planes, shifts: np.ndarray, cy: float, cx: float, r: float, inner: float,
+                   outer: float, rounds: int = 3) -> tuple[float, float]:
+    """The stack's wall centre with the sections' ``shifts`` taken out: the median of the circles
+    the sections show from it (less their shifts), again from that median until it stays within a
+    pixel; the change map's centre of moving sections can be several pixels off."""
+    for _ in range(rounds):
+        def fitted(k: int, cy: float = cy, cx: float = cx) -> CircleFit | None:
+            return refine_edge_circle(planes[k], cy + shifts[k, 0], cx + shifts[k, 1], r,
+                                      inner_px=inner, outer_px=outer)
+
+        found = [(f.cy - shifts[k, 0], f.cx - shifts[k, 1])
+                 for k, f in enumerate(in_order(fitted, len(shifts)))
+                 if f is not None and f.support >= 0.45 and f.rms_px <= 1.5]
+        if not found:
+            break
+        my, mx = np.median(np.array(found), axis=0)
+        moved = math.hypot(my - cy, mx - cx)
+        cy, cx = float(my), float(mx)
+        if moved <= 1.0:
+            break
+    return cy, cx
 
 
 def _no_wall(where: str, fit: CircleFit | None) -> ScanError:
@@ -418,29 +466,21 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
     if n < MIN_SECTIONS:
         raise ScanError(f"{where}: tubes are found as what stays still from section to section; "
                         f"{n} section(s) are too few (at least {MIN_SECTIONS})")
-    sc = 2 if tube_r >= 20 else 1
-    shifts = wall.centres - np.array(c_ref)
-    change, mean, dev, grad = change_map(secs.images, shifts=shifts, scale=sc, with_sections=True)
     want = 8 if n_tubes is None else n_tubes
-    places, maps = still_discs(change, mean, dev, grad, c_ref, r_med, tube_r, want + 6, scale=sc)
-    measured: list[StillDisc] = []
-    for py, px in places:
-        # each place to the tube's centre by its half-turn symmetry on the sections' median, then
-        # measured there
-        qy, qx, sym = _symmetric_centre(secs, wall, py, px, tube_r)
-        # a centre that wandered off (nothing round there) or out of the packing is no tube
-        if (maps is None or math.hypot(qy - py, qx - px) > 0.6 * tube_r
-                or math.hypot(qy - c_ref[0], qx - c_ref[1]) > r_med - tube_r):
-            continue
-        measured.append(measure_disc(maps, qy, qx, tube_r, symmetry=sym))
-    measured.sort(key=lambda c: (-c.score, -c.coverage))
-    # tubes do not overlap: a place closer than two radii to a better one is that one, or nothing
-    cands: list[StillDisc] = []
-    for c in measured:
-        if all(math.hypot(c.cy - b.cy, c.cx - b.cx) >= 1.8 * tube_r for b in cands):
-            cands.append(c)
-    scores = [c.score for c in cands]
+    turns = None
+    cands = _still_tubes(secs, wall, tube_r, want, None)
     strong = [c for c in cands if c.ok and c.score >= TUBE_SCORE_MIN]
+    if len(strong) < (n_tubes if n_tubes is not None else want):
+        # sections turned by a degree or two smear a tube half a radius out from the axis
+        # over a few pixels, so it no longer looks still: the turns, read from what stays
+        # still, are taken out and the tubes sought again; kept where that finds more
+        t = section_turns(secs.images, wall.centres, r_med, inner_px=tube_r)
+        if np.abs(t).max() >= math.radians(TURN_MIN_DEG):
+            cands_t = _still_tubes(secs, wall, tube_r, want, t)
+            strong_t = [c for c in cands_t if c.ok and c.score >= TUBE_SCORE_MIN]
+            if len(strong_t) > len(strong):
+                turns, cands, strong = t, cands_t, strong_t
+    scores = [c.score for c in cands]
     listing = "no still disc of that size" if not cands else ", ".join(
         f"score {c.score:.2f} (edge {100 * c.coverage:.0f}%, still {c.stillness:.2f}, "
         f"same {c.constancy:.2f}, round {c.symmetry:.2f})" for c in cands[:(want + 1)])
@@ -449,7 +489,7 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
     def track(c: StillDisc) -> tuple[np.ndarray, np.ndarray, float]:
         # a disc followed over the stack (once): centres, match quality, share of sections ringed
         if id(c) not in tracks:
-            pos, qual, ringed = _follow_tube(secs, wall, c.cy, c.cx, tube_r)
+            pos, qual, ringed = _follow_tube(secs, wall, c.cy, c.cx, tube_r, turns)
             tracks[id(c)] = (pos, qual, float(ringed.mean()))
         return tracks[id(c)]
 
@@ -526,8 +566,37 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
                    candidates=scores, counted=counted, set_aside=set_aside)
 
 
-def _symmetric_centre(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: float
-                      ) -> tuple[float, float, float]:
+def _still_tubes(secs: Sections, wall: WallFit, tube_r: float, want: int,
+                 turns: np.ndarray | None) -> list[StillDisc]:
+    """The tube-like still discs of the stack registered on the wall (and ``turns``), best
+    first, none closer than 1.8 radii to a better one."""
+    c_ref, r_med = wall.ref, wall.radius_px
+    sc = 2 if tube_r >= 20 else 1
+    shifts = wall.centres - np.array(c_ref)
+    change, mean, dev, grad = change_map(secs.images, shifts=shifts, scale=sc, with_sections=True,
+                                         turns=turns, about=c_ref)
+    places, maps = still_discs(change, mean, dev, grad, c_ref, r_med, tube_r, want + 6, scale=sc)
+    measured: list[StillDisc] = []
+    for py, px in places:
+        # each place to the tube's centre by its half-turn symmetry on the sections' median, then
+        # measured there
+        qy, qx, sym = _symmetric_centre(secs, wall, py, px, tube_r, turns)
+        # a centre that wandered off (nothing round there) or out of the packing is no tube
+        if (maps is None or math.hypot(qy - py, qx - px) > 0.6 * tube_r
+                or math.hypot(qy - c_ref[0], qx - c_ref[1]) > r_med - tube_r):
+            continue
+        measured.append(measure_disc(maps, qy, qx, tube_r, symmetry=sym))
+    measured.sort(key=lambda c: (-c.score, -c.coverage))
+    # tubes do not overlap: a place closer than two radii to a better one is that one, or nothing
+    cands: list[StillDisc] = []
+    for c in measured:
+        if all(math.hypot(c.cy - b.cy, c.cx - b.cx) >= 1.8 * tube_r for b in cands):
+            cands.append(c)
+    return cands
+
+
+def _symmetric_centre(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: float,
+                      turns: np.ndarray | None = None) -> tuple[float, float, float]:
     """The centre of the round thing near ``(cy, cx)`` (registered frame) on the sections' median.
 
     A tube is round whatever it looks like: its patch matches itself turned
@@ -545,7 +614,7 @@ def _symmetric_centre(secs: Sections, wall: WallFit, cy: float, cx: float, tube_
     # is twice that away
     ss = max(search, int(math.ceil(0.7 * tube_r)))
     for _ in range(6):
-        tmpl = _mean_patch(secs, wall, cy, cx, half + ss)
+        tmpl = _mean_patch(secs, wall, cy, cx, half + ss, turns)
         # a tube is round: the template matches itself turned half a turn about the tube's
         # centre, so the best match of the turned copy is twice the centre's offset
         rot = np.ascontiguousarray(tmpl[::-1, ::-1][ss:-ss, ss:-ss])
@@ -559,7 +628,7 @@ def _symmetric_centre(secs: Sections, wall: WallFit, cy: float, cx: float, tube_
     # the symmetry of the patch's gradient norm (the tube's edge ring, whatever its colours;
     # a light field's slope across the tube barely moves it) over the tube and two pixels beyond
     big = int(math.ceil(tube_r + 5))
-    grad = _colour_gradient(_mean_patch(secs, wall, cy, cx, big))
+    grad = _colour_gradient(_mean_patch(secs, wall, cy, cx, big, turns))
     yy, xx = np.mgrid[-big:big + 1, -big:big + 1]
     inside = np.hypot(yy, xx) <= tube_r + 2.0
     var = float(((grad - grad[inside].mean()) ** 2)[inside].sum())
@@ -567,8 +636,8 @@ def _symmetric_centre(secs: Sections, wall: WallFit, cy: float, cx: float, tube_
     return cy, cx, 1.0 - mismatch / max(2.0 * var, 1e-12)
 
 
-def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: float
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: float,
+                 turns: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The tube at ``(cy, cx)`` (registered frame) on every section, by template matching.
 
     A tube looks the same on every section (hollow ring, rod or hole), so its
@@ -590,8 +659,8 @@ def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: fl
     ringed = np.zeros(n, bool)
     yy, xx = np.mgrid[-half:half + 1, -half:half + 1]
     disc = (np.hypot(yy, xx) <= tube_r + 1.0).astype(np.float32)
-    cy, cx, _sym = _symmetric_centre(secs, wall, cy, cx, tube_r)
-    tmpl = _mean_patch(secs, wall, cy, cx, half)
+    cy, cx, _sym = _symmetric_centre(secs, wall, cy, cx, tube_r, turns)
+    tmpl = _mean_patch(secs, wall, cy, cx, half, turns)
     mask = disc
     t3 = tmpl.reshape(tmpl.shape[0], tmpl.shape[1], -1)
     var = float(((t3 - t3[mask > 0].mean(axis=0)) ** 2)[mask > 0].sum())
@@ -599,7 +668,7 @@ def _follow_tube(secs: Sections, wall: WallFit, cy: float, cx: float, tube_r: fl
         mask = np.repeat(mask[:, :, None], tmpl.shape[2], axis=2)
     tmpl_s = cv2.GaussianBlur(tmpl, (0, 0), 1.2).reshape(tmpl.shape)
     for k in range(n):
-        sy, sx = cy - wall.ref[0] + wall.centres[k, 0], cx - wall.ref[1] + wall.centres[k, 1]
+        sy, sx = section_point(cy, cx, wall.ref, wall.centres[k], 0.0 if turns is None else turns[k])
         y0, x0 = int(round(sy)) - half - search, int(round(sx)) - half - search
         y1, x1 = y0 + 2 * (half + search) + 1, x0 + 2 * (half + search) + 1
         if y0 < 0 or x0 < 0 or y1 > h or x1 > w:

@@ -53,8 +53,8 @@ from scipy.signal import fftconvolve
 
 from ._geometry import CircleFit, edge_circle_fit, trimmed_circle_fit
 
-__all__ = ["change_map", "packing_circle", "wall_steps", "band_roughness", "refine_edge_circle",
-           "edge_planes",
+__all__ = ["change_map", "section_shifts", "section_turns", "section_point", "packing_circle", "wall_steps",
+           "band_roughness", "refine_edge_circle", "edge_planes",
            "still_discs", "StillDisc",
            "measure_disc", "DiscMaps", "COVERAGE_MIN", "STILLNESS_MAX", "CONSTANCY_MAX", "SYMMETRY_MIN",
            "WALL_STILL_FACTOR", "WALL_STILL_CAP",
@@ -66,7 +66,8 @@ MIN_SECTIONS = 3
 
 
 def change_map(images: list[np.ndarray], *, shifts: np.ndarray | None = None, scale: int = 1,
-               max_slices: int = 16, with_sections: bool = False) -> tuple[np.ndarray, ...]:
+               max_slices: int = 16, with_sections: bool = False, turns: np.ndarray | None = None,
+               about: tuple[float, float] | None = None) -> tuple[np.ndarray, ...]:
     """Per-pixel spread of the values over the sections, and their mean image.
 
     The spread is the root-mean-square colour distance from the per-pixel
@@ -78,6 +79,9 @@ def change_map(images: list[np.ndarray], *, shifts: np.ndarray | None = None, sc
     images : list of (M, N) or (M, N, 3) float arrays
     shifts : (P, 2) ndarray, optional
         ``(dy, dx)`` subtracted from each image's position first (registration).
+    turns, about : (P,) ndarray and (cy, cx), optional
+        Each section's turn (radians, see :func:`section_turns`) about the
+        registered point ``about``, taken out with the shift.
     scale : int, optional
         Reduction factor of the output.
     max_slices : int, optional
@@ -93,7 +97,11 @@ def change_map(images: list[np.ndarray], *, shifts: np.ndarray | None = None, sc
     stack = []
     for k in pick:
         img = np.asarray(images[k], np.float32)
-        if shifts is not None:
+        if turns is not None and shifts is not None and about is not None:
+            img = cv2.warpAffine(img, _section_map(turns[k], shifts[k], about), (w, h),
+                                 flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                 borderMode=cv2.BORDER_REPLICATE)
+        elif shifts is not None:
             m = np.float32([[1, 0, -shifts[k, 1]], [0, 1, -shifts[k, 0]]])
             img = cv2.warpAffine(img, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         if scale > 1:
@@ -111,6 +119,95 @@ def change_map(images: list[np.ndarray], *, shifts: np.ndarray | None = None, sc
         grad = np.mean([_colour_gradient(x) for x in a], axis=0).astype(np.float32)
         return spread, a.mean(axis=0).astype(np.float32), dev.astype(np.float32), grad
     return spread, a.mean(axis=0).astype(np.float32)
+
+
+def _section_map(turn: float, shift: np.ndarray, about: tuple[float, float]) -> np.ndarray:
+    """The affine map (x, y order, registered frame to section) of a section turned by ``turn``
+    about ``about`` and shifted by ``shift`` ``(dy, dx)``."""
+    c, s = math.cos(turn), math.sin(turn)
+    ay, ax = about
+    return np.float32([[c, -s, ax + shift[1] - (c * ax - s * ay)],
+                       [s, c, ay + shift[0] - (s * ax + c * ay)]])
+
+
+def section_point(cy: float, cx: float, ref: tuple[float, float], centre: np.ndarray,
+                  turn: float = 0.0) -> tuple[float, float]:
+    """Where the registered-frame point ``(cy, cx)`` lies on a section whose wall centre is
+    ``centre`` and which is turned by ``turn`` (radians) about it; ``ref``: the registered centre."""
+    vy, vx = cy - ref[0], cx - ref[1]
+    c, s = math.cos(turn), math.sin(turn)
+    return float(centre[0] + s * vx + c * vy), float(centre[1] + c * vx - s * vy)
+
+
+def section_shifts(images: list[np.ndarray], *, rounds: int = 2) -> np.ndarray:
+    """Each section's shift ``(dy, dx)`` against the others (px, median 0), from what stays still.
+
+    The colour-gradient norm of each section is phase-correlated with the sum
+    of the other sections' (their shifts taken out, ``rounds`` times): the
+    pellets differ from section to section and average out, while the wall's
+    edges and the tubes line up at the section's shift. Used where the
+    sections move too much for one start circle to find every section's wall.
+    """
+    n = len(images)
+    grads = [_colour_gradient(np.asarray(im, np.float32)) for im in images]
+    h, w = grads[0].shape
+    window = cv2.createHanningWindow((w, h), cv2.CV_32F)
+    shifts = np.zeros((n, 2))
+    for _ in range(rounds):
+        undone = [cv2.warpAffine(g, np.float32([[1, 0, -shifts[k, 1]], [0, 1, -shifts[k, 0]]]), (w, h),
+                                 flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+                  for k, g in enumerate(grads)]
+        total = np.sum(undone, axis=0)
+        for k in range(n):
+            (dx, dy), _response = cv2.phaseCorrelate(np.ascontiguousarray(total - undone[k]), grads[k], window)
+            shifts[k] = (dy, dx)
+        shifts -= np.median(shifts, axis=0)
+    return shifts
+
+
+def section_turns(images: list[np.ndarray], centres: np.ndarray, radius_px: float, *,
+                  inner_px: float, n_angles: int = 2048, max_deg: float = 3.5,
+                  rounds: int = 3) -> np.ndarray:
+    """Each section's turn about its wall centre (radians, median 0), from what stays still.
+
+    The wall is round, so it cannot show a turn; the tubes (and anything else
+    still in the packing) can. Each section's colour-gradient norm is
+    unwrapped about its wall centre (``n_angles`` angles, radii ``inner_px``
+    to 3 px inside the wall, each radius less its mean round the circle, so
+    lathe rings and light that is the same all round do not count) and
+    cross-correlated round the circle with the sum of the other sections
+    (their turns taken out, ``rounds`` times); the pellets differ from
+    section to section and average out, the still edges line up at the
+    section's turn. The best lag within ``max_deg`` is refined by a parabola.
+    """
+    n = len(images)
+    nr = int(radius_px)
+    lo, hi = int(inner_px), int(radius_px - 3)
+    if n < 2 or hi - lo < 8:
+        return np.zeros(n)
+    planes = []
+    for k in range(n):
+        g = _colour_gradient(np.asarray(images[k], np.float32))
+        p = cv2.warpPolar(g, (nr, n_angles), (float(centres[k, 1]), float(centres[k, 0])), float(nr),
+                          cv2.WARP_POLAR_LINEAR + cv2.INTER_LINEAR)[:, lo:hi].astype(np.float64)
+        planes.append(p - p.mean(axis=0))
+    spec = np.fft.rfft(np.stack(planes), axis=1)  # (n, angles, radii): round the circle
+    freq = np.fft.rfftfreq(n_angles)
+    lag = np.arange(n_angles) - n_angles // 2
+    near = np.abs(lag) <= max_deg / 360.0 * n_angles
+    turns = np.zeros(n)
+    for _ in range(rounds):
+        undone = spec * np.exp(2j * np.pi * freq[None, :, None] * (turns * n_angles / (2 * np.pi))[:, None, None])
+        total = undone.sum(axis=0)
+        for k in range(n):
+            corr = np.roll(np.fft.irfft((spec[k] * np.conj(total - undone[k])).sum(axis=1), n_angles),
+                           n_angles // 2)
+            j = int(np.flatnonzero(near)[np.argmax(corr[near])])
+            den = corr[j - 1] - 2 * corr[j] + corr[j + 1]
+            d = 0.5 * (corr[j - 1] - corr[j + 1]) / den if den < 0 else 0.0
+            turns[k] = (lag[j] + d) * 2 * np.pi / n_angles
+        turns -= np.median(turns)
+    return turns
 
 
 def packing_circle(change: np.ndarray, *, scale: int = 1, n_rays: int = 360,
@@ -556,12 +653,13 @@ def measure_disc(maps: DiscMaps, cy: float, cx: float, tube_r: float, symmetry: 
                      constancy=constancy, symmetry=symmetry, ok=ok)
 
 
-def _mean_patch(secs, wall, cy: float, cx: float, half: int) -> np.ndarray:
+def _mean_patch(secs, wall, cy: float, cx: float, half: int, turns: np.ndarray | None = None
+                ) -> np.ndarray:
     """Median over the sections (at most 15, spread over the stack) of the patch about
-    ``(cy, cx)`` (registered frame), float32."""
+    ``(cy, cx)`` (registered frame; ``turns``: the sections' turns), float32."""
     patches = []
     for k in np.unique(np.linspace(0, len(secs) - 1, min(len(secs), 15)).round().astype(int)):
-        sy, sx = cy - wall.ref[0] + wall.centres[k, 0], cx - wall.ref[1] + wall.centres[k, 1]
+        sy, sx = section_point(cy, cx, wall.ref, wall.centres[k], 0.0 if turns is None else turns[k])
         m = np.float32([[1, 0, sx - half], [0, 1, sy - half]])
         patches.append(cv2.warpAffine(np.asarray(secs.images[k], np.float32), m, (2 * half + 1, 2 * half + 1),
                                       flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,

@@ -96,3 +96,56 @@ def test_noise_sigma_of_white_noise_on_a_smooth_image():
     for sigma in (0.01, 0.05):
         est = noise_sigma(smooth + rng.normal(0, sigma, smooth.shape).astype(np.float32))
         assert est == pytest.approx(sigma, rel=0.05)
+
+
+def _moving_sections(turns_deg, shifts, seed=5, size=320):
+    """Sections drawn with OpenCV (not the renderer): a ring wall round (160, 160) plus each
+    section's shift, three ring tubes 80 px out turned by the section's turn about that centre,
+    and a packing of discs new on every section, with noise."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for turn, (dy, dx) in zip(turns_deg, shifts):
+        img = np.full((size, size), 0.15, np.float32)
+        cy, cx = 160.0 + dy, 160.0 + dx
+
+        def circle(y, x, r, v, t=-1, img=img):
+            cv2.circle(img, (int(round(x * 16)), int(round(y * 16))), int(round(r * 16)), float(v), t,
+                       lineType=cv2.LINE_AA, shift=4)
+
+        circle(cy, cx, 140, 0.3)
+        circle(cy, cx, 128, 0.55)
+        for _ in range(90):  # pellets: new on every section
+            a, rr = rng.uniform(0, 2 * np.pi), 118 * np.sqrt(rng.uniform())
+            circle(cy + rr * np.sin(a), cx + rr * np.cos(a), rng.uniform(7, 11), rng.uniform(0.75, 0.9))
+        for a0 in (0.3, 2.4, 4.4):
+            a = a0 + math.radians(turn)
+            ty, tx = cy + 80 * np.sin(a), cx + 80 * np.cos(a)
+            circle(ty, tx, 16, 0.55)
+            circle(ty, tx, 16, 0.1, 3)
+        out.append(img + rng.normal(0, 0.02, img.shape).astype(np.float32))
+    return out
+
+
+def test_section_turns_are_read_from_the_still_tubes():
+    from bedscan._stackgeom import section_turns
+
+    rng = np.random.default_rng(2)
+    turns = rng.uniform(-2.0, 2.0, 8)
+    shifts = rng.uniform(-3, 3, (8, 2))
+    images = _moving_sections(turns, shifts)
+    centres = 160.0 + shifts
+    got = np.degrees(section_turns(images, centres, 128.0, inner_px=16.0))
+    want = turns - np.median(turns)
+    assert np.abs(got - want).max() < 0.1, (got, want)
+    # nothing still inside the wall: no turn to read, and none made up beyond the search
+    assert np.abs(section_turns(images[:1], centres[:1], 128.0, inner_px=16.0)).max() == 0.0
+
+
+def test_section_shifts_are_read_from_the_still_wall_and_tubes():
+    from bedscan._stackgeom import section_shifts
+
+    rng = np.random.default_rng(4)
+    shifts = rng.uniform(-6, 6, (8, 2))
+    got = section_shifts(_moving_sections(np.zeros(8), shifts, seed=6))
+    want = shifts - np.median(shifts, axis=0)
+    assert np.abs(got - want).max() < 0.5, (got, want)

@@ -8,6 +8,7 @@ instead be refused (one-line ScanError) or flagged (confidence ``low``), but
 never silently wrong.
 """
 
+import numpy as np
 import pytest
 
 from bedscan import STYLES, ScanError, procedural_bed, render, scan
@@ -194,3 +195,30 @@ def test_a_light_wall_that_changes_as_the_packing_does_is_found_at_its_inner_edg
     else:  # the geometry is right; the phases overlap, and the scan says so
         assert conf["level"] == "low"
         assert any(r.startswith("phases overlap") for r in conf["reasons"]), conf["reasons"]
+
+
+@pytest.mark.parametrize("seed", [1032, 1090])
+def test_tubes_on_sections_turned_by_two_degrees_are_found(bench_beds, tmp_path, seed):
+    # sections turned by up to 1.8-1.9 degrees: a tube 20-30 mm out from the axis moves 3-5 px
+    # from section to section, so on the wall-registered stack it no longer looked still and the
+    # scan refused ("expected 3 tube(s), found 1" / "found 0"); the turns, read from what stays
+    # still, are taken out and the tubes found where they are drawn
+    bed = bench_beds["TA1"]
+    drawn, measured = _run(bed, tmp_path, "random", seed)
+    fig = scan_figures(bed, drawn, measured)
+    assert not misses(fig), fig
+    # each section's rotation as the scan measured it (the image turned against the bed, so
+    # the opposite sign of the renderer's bed-against-image turn), to a tenth of a degree
+    rot = np.array([s["rotation_deg"] for s in measured.provenance["slices"]])
+    want = -(drawn.rotation_deg - drawn.rotation_deg.mean())
+    assert np.ptp(want) > 2.0  # the turns were there to be taken out
+    assert np.abs((rot - rot.mean()) - want).max() < 0.1, (rot, want)
+
+
+def test_a_wall_edge_too_weak_on_moving_sections_is_refused_not_guessed(bench_beds, tmp_path):
+    # sections shifted by up to 10 px, four of eight with under 45 % of the wall's edge: each
+    # section's fit starts from its shift against the others (phase correlation), and a section
+    # that still shows too little of the stack's circle is named in a one-line refusal, where
+    # the gradient fallback had returned a bed with its pixel size 7.5 % off
+    with pytest.raises(ScanError, match=r"section_\d+\.jpg \(slice \d+\): no column wall found"):
+        _run(bench_beds["TA1"], tmp_path, "random", 1022)
