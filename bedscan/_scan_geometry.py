@@ -41,6 +41,11 @@ GEOMETRY_FORMAT = "bedscan-scan-geometry/1"
 TUBE_SCORE_MIN = 0.15
 """Smallest score of a tube (edge coverage x (1 - stillness) x symmetry; see ``StillDisc``)."""
 
+FOLLOWED_CLEAR = (0.5, 0.4)
+"""Where fewer discs than tubes are followed on :data:`FOLLOWED_MIN` of the sections: the tubes are
+the discs followed best, if the last of them is followed on at least the first share of the
+sections and on at least the second share more than the next disc."""
+
 TURN_MIN_DEG = 0.25
 """Smallest turn of a section (degrees) that is taken out when tubes are sought again."""
 
@@ -470,16 +475,21 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
     turns = None
     cands = _still_tubes(secs, wall, tube_r, want, None)
     strong = [c for c in cands if c.ok and c.score >= TUBE_SCORE_MIN]
-    if len(strong) < (n_tubes if n_tubes is not None else want):
-        # sections turned by a degree or two smear a tube half a radius out from the axis
-        # over a few pixels, so it no longer looks still: the turns, read from what stays
-        # still, are taken out and the tubes sought again; kept where that finds more
+
+    def turned() -> tuple[np.ndarray, list[StillDisc], list[StillDisc]] | None:
+        # sections turned by a degree or two smear a tube half a radius out from the axis over
+        # a few pixels, so it no longer looks still or is lost when followed: the turns, read
+        # from what stays still, are taken out and the tubes sought again
         t = section_turns(secs.images, wall.centres, r_med, inner_px=tube_r)
-        if np.abs(t).max() >= math.radians(TURN_MIN_DEG):
-            cands_t = _still_tubes(secs, wall, tube_r, want, t)
-            strong_t = [c for c in cands_t if c.ok and c.score >= TUBE_SCORE_MIN]
-            if len(strong_t) > len(strong):
-                turns, cands, strong = t, cands_t, strong_t
+        if np.abs(t).max() < math.radians(TURN_MIN_DEG):
+            return None
+        c = _still_tubes(secs, wall, tube_r, want, t)
+        return t, c, [d for d in c if d.ok and d.score >= TUBE_SCORE_MIN]
+
+    if len(strong) < want:
+        again = turned()
+        if again is not None and len(again[2]) > len(strong):  # kept where that finds more
+            turns, cands, strong = again
     scores = [c.score for c in cands]
     listing = "no still disc of that size" if not cands else ", ".join(
         f"score {c.score:.2f} (edge {100 * c.coverage:.0f}%, still {c.stillness:.2f}, "
@@ -512,6 +522,13 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
             # followed (template match, and its ring at the known radius) on every one; a place
             # that pellets happen to cover on every section of a short stack is not
             kept = [c for c in strong if track(c)[2] >= FOLLOWED_MIN]
+            if len(kept) < n_tubes or _rivals(kept, n_tubes):
+                # else the discs followed best, where they stand clear of the rest (a tube of low
+                # contrast loses its ring on a section or two; a patch of pellets, on most)
+                best = sorted(strong, key=lambda c: -track(c)[2])
+                last, next_ = track(best[n_tubes - 1])[2], track(best[n_tubes])[2]
+                if last >= FOLLOWED_CLEAR[0] and last - next_ >= FOLLOWED_CLEAR[1]:
+                    kept = [c for c in strong if c in best[:n_tubes]]
             if len(kept) < n_tubes or _rivals(kept, n_tubes):
                 raise ScanError(
                     f"{where}: expected {n_tubes} tube(s) of {tube_mm:g} mm, found {len(strong)} "

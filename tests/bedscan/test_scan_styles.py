@@ -222,3 +222,15 @@ def test_a_wall_edge_too_weak_on_moving_sections_is_refused_not_guessed(bench_be
     # the gradient fallback had returned a bed with its pixel size 7.5 % off
     with pytest.raises(ScanError, match=r"section_\d+\.jpg \(slice \d+\): no column wall found"):
         _run(bench_beds["TA1"], tmp_path, "random", 1022)
+
+
+def test_a_tube_that_loses_its_ring_on_two_sections_is_still_one_of_the_tubes(bench_beds, tmp_path):
+    # dark resin against dark tube rings, 8 sections: four still discs for three tubes; one tube's
+    # ring is lost on two sections (followed on 75 %), the fourth disc is followed on 12 %: the
+    # three followed best stand clear of it and are the tubes (the scan was refused before)
+    bed = bench_beds["TA1"]
+    drawn, measured = _run(bed, tmp_path, "dark-resin", list(STYLES).index("dark-resin"))
+    fig = scan_figures(bed, drawn, measured)
+    assert not misses(fig), fig
+    reasons = measured.provenance["confidence"]["reasons"]
+    assert any(r.startswith("a further tube-like still disc") and "12%" in r for r in reasons), reasons
