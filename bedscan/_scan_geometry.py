@@ -4,10 +4,13 @@
 :mod:`bedscan._stackgeom` for why: the packing changes from section to
 section, the container does not), calibrates nothing itself and returns the
 per-slice circles (a section whose own edge is too weak for a circle takes
-the stack's, flagged, while at most a quarter do); :func:`fit_tubes` finds
-the tubes as still discs of the known diameter and follows them on every
-section (for the rotation; with the count given, being followed on every
-section also settles a count the still-disc scores leave open, and says so);
+the stack's, flagged, while at most half do; sections that moved more than
+the search window start from their shift against the others);
+:func:`fit_tubes` finds the tubes as still discs of the known diameter
+(again with the sections' turns taken out where turned sections hide them)
+and follows them on every section (for the rotation; with the count given,
+being followed on every section also settles a count the still-disc scores
+leave open, and says so);
 :func:`geometry_record` and :func:`read_geometry` write and read the fitted
 geometry as JSON, so a user can correct a fit by hand and scan again.
 """
@@ -29,8 +32,7 @@ from ._load import ScanError, Sections
 from ._stackgeom import (CONSTANCY_MAX, _colour_gradient, COVERAGE_MIN, MIN_SECTIONS, STILLNESS_MAX, band_roughness,
                          WALL_STILL_CAP, StillDisc, change_map, edge_planes, measure_disc, packing_circle,
                          refine_edge_circle, section_point, section_shifts, section_turns, still_discs,
-                         wall_steps,
-                         _mean_patch, _subpixel_min)
+                         wall_steps, _mean_patch, _subpixel_min)
 from ._threads import in_order
 
 __all__ = ["WallFit", "TubeFit", "fit_wall", "fit_tubes", "geometry_record", "read_geometry",

@@ -36,6 +36,15 @@ this module uses:
   more (:data:`WALL_STILL_FACTOR`): lathe marks and a light field new on
   each section change a tube as they change the wall.
 
+- **What stays still also shows how the sections moved.** The wall is
+  round, so it cannot show a section's turn; the tubes can. Where sections
+  move more than the wall's search window, each section's shift against the
+  others is read by phase correlation of the colour gradients
+  (:func:`section_shifts`), and where turned sections smear the tubes, each
+  section's turn by correlating the gradient unwrapped about the wall's
+  centre round the circle (:func:`section_turns`); in both the pellets
+  differ from section to section and average out.
+
 Fallback: with fewer than three sections there is no change to see; the
 scan then uses the gradient Hough search of :mod:`bedscan._geometry`,
 which expects the packing brighter than the wall.
