@@ -7,7 +7,7 @@ The pipeline (one call, :func:`scan`), one function per stage:
    changes from section to section, the container does not), refined to a
    sub-pixel circle on radial colour profiles; the pixel size is calibrated
    from the median radius and the known column diameter;
-2. **tubes** (:func:`bedscan._scan_geometry.fit_tubes`): still discs of the
+2. **tubes** (:func:`bedscan._scan_tubes.fit_tubes`): still discs of the
    known diameter on the wall-registered stack, followed on every slice for
    its rotation; a given geometry record replaces stages 1 and 2;
 3. **segmentation** (:func:`_segment_stack`): one colour projection chosen
@@ -34,8 +34,9 @@ from compare import Bed, BedError, __version__, bulk_voidage, slice_voidage
 
 from ._load import ScanError, Sections, load_sections
 from ._qa import write_preview, write_qa
-from ._scan_geometry import (STILL_BAND_MAX, TubeFit, WallFit, fit_tubes, fit_wall, geometry_record,
+from ._scan_geometry import (STILL_BAND_MAX, TubeFit, WallFit, fit_wall, geometry_record,
                              read_geometry)
+from ._scan_tubes import fit_tubes
 from ._segment import (OVERLAP_BAND, colour_weights, fisher_ratio, packing_masks, phase_plane,
                        segment_slice, solid_side)
 from ._threads import in_order, use_threads
