@@ -7,11 +7,12 @@ Files written into the QA folder (each atomically):
 - ``montage.png``: every overlay reduced, in rows of ten;
 - ``slices.csv``: per slice the file, threshold, phase levels, voidage
   (:func:`compare.slice_voidage`) at the threshold and at ``-+ delta``, the
-  wall fit (centre, radius, residual, support), rotation and flags;
+  wall fit (centre, radius, residual, support), rotation, the share of the
+  packing space clipped at the camera's top code, and flags;
 - ``qa.json``: pixel size, wall and tube consensus, the stack's confidence
   (``ok`` or ``low`` with its reasons: wall fit residual and support, the
   tubes' still-disc scores and edge coverage, the phase separation, the
-  pellets' side), bulk voidage at the threshold and at ``threshold -+
+  pellets' side, the share clipped at the camera's top code), bulk voidage at the threshold and at ``threshold -+
   delta`` (:func:`compare.bulk_voidage`) and the delta's definition;
 - ``geometry.json``: the fitted geometry (each section's wall circle and
   tube centres in its own pixels, the consensus in the registered frame in
@@ -140,6 +141,7 @@ def write_qa(qa_dir: Path, bed: Bed, greys: list[np.ndarray], records: list[dict
             "rotation_deg": rec["rotation_deg"],
             "illumination_min": rec["illumination_range"][0],
             "illumination_max": rec["illumination_range"][1],
+            "clipped_share": rec.get("clipped_share"),
             "flags": ";".join(rec["flags"])})
     table = pd.DataFrame(rows)
     for key in ("voidage_minus", "voidage_plus"):

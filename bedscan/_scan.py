@@ -236,6 +236,23 @@ def _project(img: np.ndarray, weights: np.ndarray) -> np.ndarray:
     return out
 
 
+_TOP_CODE = 1.0 - 2.5 / 255.0
+"""A pixel at or above this (0..1 scale) in a channel the grey is made of is at the camera's top
+code: within two codes of an 8-bit maximum, as JPEG rings a clipped patch by a code or two (the
+same 99 % of full scale in a 16-bit image)."""
+
+
+def _at_top_code(img: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """The pixels of a section (uint8 0/1) at the top code in a channel the grey is made of."""
+    if img.ndim == 2:
+        return (img >= _TOP_CODE).astype(np.uint8)
+    out = np.zeros(img.shape[:2], np.uint8)
+    for ch in range(img.shape[2]):
+        if weights[ch] > 0:
+            out |= img[:, :, ch] >= _TOP_CODE
+    return out
+
+
 def _phase_samples(secs: Sections, wall: WallFit, tubes: TubeFit, pixel_mm: float,
                    particle_mm: float) -> np.ndarray:
     """Colour samples of the packing space on up to 8 slices, next to the wall and in the bulk."""
@@ -315,6 +332,14 @@ def _segment_stack(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: f
         return cv2.warpAffine(grey, _registration(wall, tubes, k), (w, h),
                               flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REPLICATE)
 
+    def clipped_share(k: int) -> float | None:
+        if secs.bit_depth[k] not in (8, 16):
+            return None
+        at_top = _at_top_code(secs.images[k], weights)
+        reg = cv2.warpAffine(at_top, _registration(wall, tubes, k), (w, h),
+                             flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REPLICATE)
+        return float(np.count_nonzero(reg[stats_mask])) / float(np.count_nonzero(stats_mask))
+
     # the wall's blur: one lens for the stack, so the median of up to 12 sections' own fits
     probe = np.unique(np.linspace(0, n - 1, min(n, 12)).round().astype(int))
     sigmas = [sg for sg in in_order(lambda i: _unbleed_wall(registered(probe[i]), wall.ref,
@@ -362,7 +387,7 @@ def _segment_stack(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: f
             "level_solid": seg.level_solid, "illumination_range": list(seg.illumination_range),
             "bubbles": seg.bubbles, "phase_overlap": seg.overlap,
             "solid_share_unmixed": seg.unmixed_share, "solid_share_threshold": seg.binary_share,
-            "wall_blur_px": bleed,
+            "wall_blur_px": bleed, "clipped_share": clipped_share(k),
             "flags": flags})
         if keep_images:
             top = max(seg.level_solid, seg.level_void) if np.isfinite(seg.level_solid) else 1.0
@@ -445,6 +470,15 @@ SPLIT_GAP_MAX = 0.005
 (mean over sections) before the stack is flagged."""
 
 
+CLIPPED_MAX = 0.01
+"""Largest median share of the packing space at the camera's top code before the stack is
+flagged. Where glare or overexposure clips the bright phase, its grey is a bound, not a level,
+and the threshold there rests on the level surface fitted around the clipped patch: the
+``glare`` style, clipping about 6 % of a bed of 5.3 mm pellets, reads that bed's voidage 0.0056
+low on 8 sections with every phase-split check quiet. Photographs exposed within range have
+under 0.3 % of the packing at the top code (every other named style)."""
+
+
 def split_checks(records: list[dict[str, Any]]) -> tuple[float | None, float | None]:
     """Median phase overlap over sections, and the mean voidage gap between linear unmixing and
     the threshold's split (unmixed minus thresholded voidage); None where no section has them."""
@@ -495,6 +529,11 @@ def scan_confidence(wall: WallFit, tubes: TubeFit, seg: _Segmented) -> dict[str,
     if gap is not None and abs(gap) > SPLIT_GAP_MAX:
         reasons.append(f"threshold and unmixing disagree (voidage {gap:+.4f} by linear unmixing "
                        "of the grey levels against the threshold's split)")
+    clipped = [r["clipped_share"] for r in seg.records if r.get("clipped_share") is not None]
+    clipped_median = float(np.median(clipped)) if clipped else None
+    if clipped_median is not None and clipped_median > CLIPPED_MAX:
+        reasons.append(f"{100 * clipped_median:.1f}% of the packing space clipped at the camera's top code "
+                       "(glare or overexposure: the bright phase's level is not measured there)")
     if seg.decided == "auto" and abs(seg.margin) < 0.12:
         reasons.append(f"pellets' side uncertain (margin {seg.margin:+.2f})")
     flagged = sum(1 for r in seg.records if r["flags"])
@@ -505,6 +544,7 @@ def scan_confidence(wall: WallFit, tubes: TubeFit, seg: _Segmented) -> dict[str,
             "tubes": [{"score": s, "coverage": c} for s, c in zip(tubes.scores, tubes.coverage)],
             "phase_separation_fisher": seg.separation, "solid_margin": seg.margin,
             "phase_overlap_median": overlap, "unmixing_voidage_gap": gap,
+            "clipped_share_median": clipped_median,
             "flagged_slices": flagged}
 
 

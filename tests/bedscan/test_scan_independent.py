@@ -77,7 +77,7 @@ def _draw_section(parts, z):
     return solid.astype(bool) & inside, inside, r, tube
 
 
-def _photograph(solid, inside, r, tube, rng):
+def _photograph(solid, inside, r, tube, rng, exposure=1.0):
     colours = {"bench": (0.06, 0.06, 0.07), "wall": (0.78, 0.78, 0.76), "resin": (0.55, 0.40, 0.22),
                "pellet": (0.80, 0.80, 0.82), "tube": (0.30, 0.30, 0.32)}
     img = np.zeros(solid.shape + (3,), np.float32)
@@ -89,23 +89,26 @@ def _photograph(solid, inside, r, tube, rng):
     small = cv2.resize(img, (FRAME, FRAME), interpolation=cv2.INTER_AREA)
     small = cv2.GaussianBlur(small, (0, 0), 1.1)
     small += rng.normal(0, 0.015, small.shape).astype(np.float32)
+    small *= np.float32(exposure)
     return np.clip(np.rint(small * 255), 0, 255).astype(np.uint8)
 
 
-@pytest.fixture(scope="module")
-def stack(tmp_path_factory):
+def _stack(folder, n_sections=10, step=3.0, exposure=1.0):
     rng = np.random.default_rng(7)
-    folder = tmp_path_factory.mktemp("independent")
-    n_sections, step = 10, 3.0
     parts = _particles(rng, n_sections * step)
     truth = []
     for k in range(n_sections):
         z = (k + 0.5) * step
         solid, inside, r, tube = _draw_section(parts, z)
         truth.append(1.0 - solid.sum() / inside.sum())
-        rgb = _photograph(solid, inside, r, tube, rng)
+        rgb = _photograph(solid, inside, r, tube, rng, exposure)
         cv2.imwrite(str(folder / f"cut_{k + 1:02d}.png"), np.ascontiguousarray(rgb[:, :, ::-1]))
     return folder, np.array(truth), step
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    return _stack(tmp_path_factory.mktemp("independent"))
 
 
 def test_independent_photographs_scan_to_the_drawn_truth(stack):
@@ -122,3 +125,32 @@ def test_independent_photographs_scan_to_the_drawn_truth(stack):
     err = slice_voidage(bed).voidage - truth
     assert np.abs(err).mean() <= 0.01, err
     assert 0.3 < truth.mean() < 0.8
+
+
+def _at_top_inside(folder, inset_px):
+    """Share of the pixels inside the drawn wall (less an inset) with a channel at 253 or more."""
+    yy, xx = np.mgrid[0:FRAME, 0:FRAME]
+    inside = np.hypot(yy - CENTRE[0], xx - CENTRE[1]) * PX_MM <= COLUMN_MM / 2 - inset_px * PX_MM
+    shares = [(cv2.imread(str(f)).max(axis=2) >= 253)[inside].mean() for f in sorted(folder.glob("*.png"))]
+    return float(np.median(shares))
+
+
+def test_an_exposure_that_clips_the_pellets_is_flagged(stack, tmp_path):
+    # the same cuts photographed 1.3 times brighter: the pellets (and the wall) reach the top code,
+    # so the pellets' level is a bound, not a level; the scan says what share of the packing is
+    # clipped and flags the stack, where the stack exposed within range has none of it
+    folder, _, step = stack
+    bed = scan(folder, particle_mm=DP, slice_mm=step, n_tubes=1)
+    conf = bed.provenance["confidence"]
+    assert conf["clipped_share_median"] < 0.003
+    assert not [r for r in conf["reasons"] if "top code" in r]
+
+    bright, _, _ = _stack(tmp_path, exposure=1.3)
+    expected = _at_top_inside(bright, inset_px=4)
+    assert expected > 0.2  # the drawing clips (pellets at 1.04 before the camera's limit)
+    over = scan(bright, particle_mm=DP, slice_mm=step, n_tubes=1)
+    conf = over.provenance["confidence"]
+    assert conf["level"] == "low"
+    assert abs(conf["clipped_share_median"] - expected) < 0.05, (conf["clipped_share_median"], expected)
+    assert any("clipped at the camera's top code" in r for r in conf["reasons"]), conf["reasons"]
+    assert all(s["clipped_share"] > 0.2 for s in over.provenance["slices"])

@@ -234,3 +234,17 @@ def test_a_tube_that_loses_its_ring_on_two_sections_is_still_one_of_the_tubes(be
     assert not misses(fig), fig
     reasons = measured.provenance["confidence"]["reasons"]
     assert any(r.startswith("a further tube-like still disc") and "12%" in r for r in reasons), reasons
+
+
+def test_glare_that_clips_the_pellets_is_flagged(bench_beds, tmp_path):
+    # the glare style's spot drives the pellets under it past the camera's top code on about 6 %
+    # of the packing; on 8 sections of 5.3 mm pellets the glare's middle reads too solid (bulk
+    # voidage 0.0056 low), with every phase-split check quiet: the clipping is what tells
+    bed = bench_beds["OA2"]
+    drawn, measured = _run(bed, tmp_path, "glare", list(STYLES).index("glare"))
+    conf = measured.provenance["confidence"]
+    assert 0.03 < conf["clipped_share_median"] < 0.1, conf["clipped_share_median"]
+    assert conf["level"] == "low"
+    assert any("clipped at the camera's top code" in r for r in conf["reasons"]), conf["reasons"]
+    fig = scan_figures(bed, drawn, measured)
+    assert fig["tube_centre_mm"] <= 0.5 and fig["pixel_size_pct"] <= 0.3, fig

@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from bedscan._scan import OVERLAP_MAX
+from bedscan._scan import OVERLAP_MAX, _at_top_code
 from bedscan._segment import colour_weights, packing_masks, segment_slice, solid_side
 
 from .naive_circle import disc_image
@@ -178,3 +178,16 @@ def test_lathe_rings_about_the_axis_are_taken_out_of_the_phase_levels():
     assert wrong[0] < 0.65 * wrong[1]
     assert with_axis.overlap < 0.25 * without.overlap
 
+
+
+def test_only_the_channels_the_grey_is_made_of_count_as_clipped():
+    img = np.full((4, 4, 3), 0.5, np.float32)
+    img[0, 0, 0] = 1.0            # red at the top code, but the grey takes no red
+    img[1, 1, 2] = 253 / 255      # blue within two codes of the top
+    img[2, 2, 2] = 252 / 255      # three codes below: not clipped
+    img[3, 3, 1] = 1.0            # green at the top
+    out = _at_top_code(img, np.array([0.0, 0.25, 0.75]))
+    assert out.dtype == np.uint8
+    assert sorted(zip(*np.nonzero(out))) == [(1, 1), (3, 3)]
+    grey = np.array([[1.0, 253 / 255], [252 / 255, 0.0]], np.float32)
+    assert _at_top_code(grey, np.ones(1)).tolist() == [[1, 1], [0, 0]]
