@@ -474,9 +474,12 @@ CLIPPED_MAX = 0.01
 """Largest median share of the packing space at the camera's top code before the stack is
 flagged. Where glare or overexposure clips the bright phase, its grey is a bound, not a level,
 and the threshold there rests on the level surface fitted around the clipped patch: the
-``glare`` style, clipping about 6 % of a bed of 5.3 mm pellets, reads that bed's voidage 0.0056
-low on 8 sections with every phase-split check quiet. Photographs exposed within range have
-under 0.3 % of the packing at the top code (every other named style)."""
+``glare`` style, clipping 5.4 % of a bed of 5.3 mm pellets, reads that bed's voidage 0.0056
+low on 8 sections with every phase-split check quiet: under the glare's middle the split falls
+at a raw grey of 0.74-0.77 where the drawn truth's best split is 0.78-0.81 (the pellets' unclipped
+level there about 1.08, above what the surface around the patch or the contrast outside it
+gives), so the pellets' edges grow. Photographs exposed within range have under 0.3 % of the
+packing at the top code (every other named style)."""
 
 
 def split_checks(records: list[dict[str, Any]]) -> tuple[float | None, float | None]:
