@@ -126,6 +126,9 @@ def test_grey_and_inverted_grey_stacks(stack, tmp_path):
     assert np.abs(slice_voidage(g).voidage - ref).max() < 0.01
     assert np.abs(slice_voidage(d).voidage - ref).max() < 0.01
     assert g.provenance["colour_weights"] == [1.0]
+    # 16-bit greys are checked for clipping as 8-bit colour is: none in these sections
+    for bed in (colour, g, d):
+        assert 0.0 <= bed.provenance["confidence"]["clipped_share_median"] < 0.003
 
 
 def test_scan_gives_the_same_bytes_in_separate_processes(stack, tmp_path):
