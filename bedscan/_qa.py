@@ -12,8 +12,9 @@ Files written into the QA folder (each atomically):
 - ``qa.json``: pixel size, wall and tube consensus, the stack's confidence
   (``ok`` or ``low`` with its reasons: wall fit residual and support, the
   tubes' still-disc scores and edge coverage, the phase separation, the
-  pellets' side, the share clipped at the camera's top code), bulk voidage at the threshold and at ``threshold -+
-  delta`` (:func:`compare.bulk_voidage`) and the delta's definition;
+  pellets' side, the share clipped at the camera's top code), bulk voidage
+  at the threshold and at ``threshold -+ delta``
+  (:func:`compare.bulk_voidage`) and the delta's definition;
 - ``geometry.json``: the fitted geometry (each section's wall circle and
   tube centres in its own pixels, the consensus in the registered frame in
   pixels and mm); correct it by hand and pass it back with ``--geometry``.

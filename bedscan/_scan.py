@@ -259,19 +259,13 @@ def _phase_samples(secs: Sections, wall: WallFit, tubes: TubeFit, pixel_mm: floa
     shape = secs.shape
     r = wall.radius_px
     rng = np.random.default_rng(0)
-    near_in = max(1.2 / pixel_mm, 6.0)
     vals = []
-    jj = np.arange(shape[0], dtype=np.float64)[:, None]
-    ii = np.arange(shape[1], dtype=np.float64)[None, :]
     for k in np.unique(np.linspace(0, len(secs) - 1, min(len(secs), 8)).round().astype(int)):
         cy, cx = wall.centres[k]
         tl = [(ty - wall.ref[0] + cy, tx - wall.ref[1] + cx, tubes.radius_px) for ty, tx in tubes.ref]
         sm, _ = packing_masks(shape, (cy, cx), r, tl, margin_px=2.5)
-        d = r - np.hypot(jj - cy, ii - cx)
-        is_near = (d <= near_in) & sm
-        bulk = (d >= max(particle_mm / pixel_mm, 0.2 * r)) & sm
         img = secs.images[k].reshape(shape[0], shape[1], -1)
-        for mask in (is_near, bulk):
+        for mask in _side_bands(shape, (cy, cx), r, sm, pixel_mm, particle_mm):
             px = img[mask]
             if px.shape[0] == 0:
                 continue
@@ -284,8 +278,8 @@ def _phase_samples(secs: Sections, wall: WallFit, tubes: TubeFit, pixel_mm: floa
 
 def _side_bands(shape: tuple[int, int], ref: tuple[float, float], r_px: float, stats_mask: np.ndarray,
                 pixel_mm: float, particle_mm: float) -> tuple[np.ndarray, np.ndarray]:
-    """The packing next to the wall (within 1.2 mm, at least 6 px) and the bulk (a pellet
-    diameter and a fifth of the radius in), of the registered frame."""
+    """The packing (``stats_mask``) next to the wall of centre ``ref`` (within 1.2 mm, at least
+    6 px) and in the bulk (a pellet diameter and a fifth of the radius in)."""
     jj = np.arange(shape[0], dtype=np.float64)[:, None]
     ii = np.arange(shape[1], dtype=np.float64)[None, :]
     d = r_px - np.hypot(jj - ref[0], ii - ref[1])
@@ -369,7 +363,8 @@ def _segment_stack(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: f
     else:
         bright, margin = solid == "bright", 0.0
 
-    for k, (seg, bleed) in enumerate(in_order(lambda i: segmented(i, bright), n)):
+    # the clipped share beside each section's segmentation, on the same threads
+    for k, ((seg, bleed), clipped) in enumerate(in_order(lambda i: (segmented(i, bright), clipped_share(i)), n)):
         flags = wall.flags[k]
         if seg.automatic and not (np.isfinite(seg.level_void) and np.isfinite(seg.level_solid)):
             flags.append("one-phase")
@@ -387,7 +382,7 @@ def _segment_stack(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: f
             "level_solid": seg.level_solid, "illumination_range": list(seg.illumination_range),
             "bubbles": seg.bubbles, "phase_overlap": seg.overlap,
             "solid_share_unmixed": seg.unmixed_share, "solid_share_threshold": seg.binary_share,
-            "wall_blur_px": bleed, "clipped_share": clipped_share(k),
+            "wall_blur_px": bleed, "clipped_share": clipped,
             "flags": flags})
         if keep_images:
             top = max(seg.level_solid, seg.level_void) if np.isfinite(seg.level_solid) else 1.0

@@ -154,9 +154,8 @@ def fit_tubes(secs: Sections, wall: WallFit, *, n_tubes: int | None, tube_r: flo
             for k in range(n):
                 if not np.isfinite(per[k, i, 0]):
                     continue
-                vy, vx = per[k, i, 0] - wall.centres[k, 0], per[k, i, 1] - wall.centres[k, 1]
-                c, s_ = math.cos(-rotations[k]), math.sin(-rotations[k])
-                pts.append((c_ref[0] + s_ * vx + c * vy, c_ref[1] + c * vx - s_ * vy))
+                # the section's point back in the registered frame: the inverse of section_point
+                pts.append(section_point(per[k, i, 0], per[k, i, 1], wall.centres[k], c_ref, -rotations[k]))
             cons.append(tuple(np.median(np.array(pts), axis=0)) if pts else tubes_ref[i])
         tubes_ref = [(float(a), float(b)) for a, b in cons]
     tubes_ref = [(quantise(a), quantise(b)) for a, b in tubes_ref]
