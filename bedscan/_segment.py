@@ -491,6 +491,18 @@ def _remove_bubbles(solid: np.ndarray, pack: np.ndarray, max_area_px: float) -> 
     return out, count
 
 
+def _masked_blur(g: np.ndarray, pack: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian blur of the packing's pixels from the packing's pixels only (normalised
+    convolution); elsewhere the plain blur. Next to the wall and the tubes a plain blur mixes
+    their grey back into the packing's first pixels (a share ``Phi(-s / sigma)`` at ``s`` px
+    from the edge: a quarter at half a pixel with sigma 0.7) after their own bleed was taken out."""
+    plain = cv2.GaussianBlur(g, (0, 0), sigma)
+    m = pack.astype(np.float32)
+    num = cv2.GaussianBlur(g * m, (0, 0), sigma)
+    den = cv2.GaussianBlur(m, (0, 0), sigma)
+    return np.where(pack, num / np.maximum(den, np.float32(1e-6)), plain).astype(np.float32)
+
+
 def segment_slice(grey: np.ndarray, pack: np.ndarray, stats_mask: np.ndarray, *,
                   threshold: float | None = None, denoise_px: float = 0.7,
                   illumination_degree: int = 3, min_area_px: int = 6,
@@ -533,7 +545,7 @@ def segment_slice(grey: np.ndarray, pack: np.ndarray, stats_mask: np.ndarray, *,
     """
     g = grey.astype(np.float32)
     if denoise_px > 0:
-        g = cv2.GaussianBlur(g, (0, 0), denoise_px)
+        g = _masked_blur(g, pack, denoise_px)
     g = np.maximum(g, np.float32(1e-4))
     shape = g.shape
     # edge-free sample pixels: low gradient, on a stride-3 lattice

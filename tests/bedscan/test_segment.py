@@ -191,3 +191,73 @@ def test_only_the_channels_the_grey_is_made_of_count_as_clipped():
     assert sorted(zip(*np.nonzero(out))) == [(1, 1), (3, 3)]
     grey = np.array([[1.0, 253 / 255], [252 / 255, 0.0]], np.float32)
     assert _at_top_code(grey, np.ones(1)).tolist() == [[1, 1], [0, 0]]
+
+
+def _blurred_circle(shape, centre, r, inside, outside, sigma, supersample=4):
+    """A circle of grey ``inside`` (array over the angle, or a number) in ``outside``, drawn
+    with area coverage and then blurred: the obvious construction, pixel by pixel."""
+    h, w = shape
+    sub = (np.arange(h * supersample) + 0.5) / supersample - 0.5
+    yy, xx = sub[:, None] - centre[0], sub[None, :] - centre[1]
+    theta = np.arctan2(yy, xx)
+    val = np.where(np.hypot(yy, xx) <= r, inside(theta) if callable(inside) else inside,
+                   outside(theta) if callable(outside) else outside)
+    img = val.reshape(h, supersample, w, supersample).mean(axis=(1, 3)).astype(np.float32)
+    return cv2.GaussianBlur(img, (0, 0), sigma)
+
+
+@pytest.mark.parametrize("sectors,limit", [(20, 0.012), (1, None)])
+def test_unbleed_takes_an_unevenly_lit_walls_light_out_of_the_packing(sectors, limit):
+    # packing of one grey inside a wall lit unevenly round the circle (0.62 to 0.92): in the
+    # packing's first pixels the wall's light is taken out sector by sector; one level for
+    # the whole circle leaves the bright side's light in and takes too much out on the dark side
+    from bedscan._scan import _unbleed
+
+    shape, centre, r, sigma = (160, 160), (79.5, 80.3), 62.0, 1.6
+    img = _blurred_circle(shape, centre, r, 0.40, lambda t: 0.77 + 0.15 * np.cos(t), sigma)
+    pack, _ = packing_masks(shape, centre, r, [])
+    out, fitted = _unbleed(img, centre, r, pack, sectors=sectors)
+    assert fitted == pytest.approx(sigma, abs=0.15)
+    jj, ii = np.nonzero(pack)
+    s = r - np.hypot(jj - centre[0], ii - centre[1])
+    near = (s > 0.5) & (s < 3.0)
+    before = np.abs(img[jj, ii][near] - 0.40).max()
+    after = np.abs(out[jj, ii][near] - 0.40).max()
+    assert before > 0.12
+    if limit is None:
+        assert after > 0.03
+    else:
+        assert after < limit
+    assert np.array_equal(out[~pack], img[~pack])
+
+
+def test_unbleed_takes_a_tubes_light_out_of_the_packing_around_it():
+    # a dark rod (static inside its circle) in bright packing, the lens's sigma given: the
+    # packing's first 4 px read up to 0.2 dark before
+    from bedscan._scan import _unbleed
+
+    shape, centre, r, sigma = (100, 100), (49.7, 50.2), 20.0, 1.8
+    img = _blurred_circle(shape, centre, r, 0.12, 0.75, sigma)
+    pack = ~packing_masks(shape, centre, r, [])[0]
+    out, fitted = _unbleed(img, centre, r, pack, sigma=sigma, static_inside=True, sectors=4)
+    assert fitted == sigma
+    jj, ii = np.nonzero(pack)
+    s = np.hypot(jj - centre[0], ii - centre[1]) - r
+    near = (s > 0.5) & (s < 4.0)
+    assert np.abs(img[jj, ii][near] - 0.75).max() > 0.2
+    err = np.abs(out[jj, ii][near] - 0.75)
+    assert err.max() < 0.015 and err.mean() < 0.003
+
+
+def test_denoising_mixes_no_wall_or_tube_grey_into_the_packing():
+    # uniform packing next to a black wall: a plain blur darkens its first pixels, the
+    # packing-only blur keeps them at the packing's grey
+    from bedscan._segment import _masked_blur
+
+    shape, centre, r = (120, 120), (59.5, 59.5), 50.0
+    pack, _ = packing_masks(shape, centre, r, [])
+    img = np.where(pack, np.float32(0.6), np.float32(0.0)).astype(np.float32)
+    plain = cv2.GaussianBlur(img, (0, 0), 0.7)
+    masked = _masked_blur(img, pack, 0.7)
+    assert (0.6 - plain[pack]).max() > 0.1
+    assert np.abs(masked[pack] - 0.6).max() < 1e-5
