@@ -202,6 +202,7 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
     still_band = None
     first_error = None
     stack_wall: list[int] = []
+    shifts: np.ndarray | None = None
     if coarse is not None:
         cy, cx, r, up, rough, method = coarse
         try:
@@ -260,14 +261,29 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
     flags: list[list[str]] = [[] for _ in range(n)]
     shift_spread = 0.0
     if stack_wall:
+        # a section without a circle of its own starts from the stack's circle, moved by the
+        # section's shift against the others (what stays still lines up at it) where those
+        # shifts explain the other sections' own centres better than none: the sections with
+        # circles of their own, less their shifts or not, give the stack's centre, and how far
+        # they miss it is the window the circle is sought in (unshifted, the sections' spread of
+        # centres, up to twice the largest shift, let a section's wall start 7 px off and take
+        # pellet edges for it; the shifts' phase correlation can also fail outright, by 70 px)
         own = [k for k in range(n) if k not in stack_wall]
+        if shifts is None:
+            shifts = section_shifts(secs.images)
         c_own = np.array([[fits[k].cy, fits[k].cx] for k in own])
-        c_mid = np.median(c_own, axis=0)
         r_own = float(np.median([fits[k].r for k in own]))
-        shift_spread = float(np.hypot(*(c_own - c_mid).T).max())
+        shift_spread, c_mid, moves = math.inf, None, None
+        for m in (np.zeros_like(shifts), shifts):
+            c = c_own - m[own]
+            mid = np.median(c, axis=0)
+            spread = float(np.hypot(*(c - mid).T).max())
+            if spread < shift_spread:
+                shift_spread, c_mid, moves = spread, mid, m
         own_fail = {k: fits[k] for k in stack_wall}
         for k in stack_wall:
-            fits[k] = replace(fits[k], cy=float(c_mid[0]), cx=float(c_mid[1]), r=r_own)
+            fits[k] = replace(fits[k], cy=float(c_mid[0] + moves[k, 0]), cx=float(c_mid[1] + moves[k, 1]),
+                              r=r_own)
             flags[k].append("wall-from-stack")
     radii = np.array([f.r for f in fits])
     r_med, r_mad = _robust(radii)
@@ -288,7 +304,7 @@ def fit_wall(secs: Sections, *, progress: ProgressFn | None = None,
         hw = 3.0 if abs(radii[k] - r_med) <= r_tol else 3.0 + abs(radii[k] - r_med)
         if k in stack_wall:
             # no circle of its own: the stack's circle, its centre sought on this section's
-            # strongest edges within the sections' spread of centres
+            # strongest edges within how far the other sections' own centres lie from theirs
             hw = 3.0 + shift_spread
         return refine_edge_circle(planes[k], fits[k].cy, fits[k].cx, r_med, inner_px=hw,
                                   outer_px=hw, radius=r_med, level=fits[k].level, pick="strongest")

@@ -215,13 +215,25 @@ def test_tubes_on_sections_turned_by_two_degrees_are_found(bench_beds, tmp_path,
     assert np.abs((rot - rot.mean()) - want).max() < 0.1, (rot, want)
 
 
-def test_a_wall_edge_too_weak_on_moving_sections_is_refused_not_guessed(bench_beds, tmp_path):
-    # sections shifted by up to 10 px, four of eight with under 45 % of the wall's edge: each
-    # section's fit starts from its shift against the others (phase correlation), and a section
-    # that still shows too little of the stack's circle is named in a one-line refusal, where
-    # the gradient fallback had returned a bed with its pixel size 7.5 % off
-    with pytest.raises(ScanError, match=r"section_\d+\.jpg \(slice \d+\): no column wall found"):
-        _run(bench_beds["TA1"], tmp_path, "random", 1022)
+def test_moving_sections_without_their_own_wall_edge_start_from_their_shifts(bench_beds, tmp_path):
+    # sections shifted by up to 6 px, four of eight with under 45 % of the wall's edge (a light
+    # wall against light green resin): each of the four starts from the stack's circle moved by
+    # its shift against the others, since those shifts explain the other sections' own centres
+    # better than none; started from the stack's centre alone, section 7 (7 px off) took pellet
+    # edges for its wall and the scan was refused
+    bed = bench_beds["TA1"]
+    drawn, measured = _run(bed, tmp_path, "random", 1022)
+    fig = scan_figures(bed, drawn, measured)
+    assert not misses(fig), fig
+    from_stack = [s["file"] for s in measured.provenance["slices"] if "wall-from-stack" in s["flags"]]
+    assert len(from_stack) == 4 and "section_007.jpg" in from_stack
+
+
+def test_a_wall_edge_too_weak_is_refused_not_guessed(bench_beds, tmp_path):
+    # an olive wall against pink resin of nearly its grey, pellets touching it: section 3 shows
+    # an edge on 41 % of its circle and 60 % of the stack's, and is named in a one-line refusal
+    with pytest.raises(ScanError, match=r"section_003\.jpg \(slice 3\): no column wall found"):
+        _run(bench_beds["OA2"], tmp_path, "random", 1073)
 
 
 def test_a_tube_that_loses_its_ring_on_two_sections_is_still_one_of_the_tubes(bench_beds, tmp_path):
