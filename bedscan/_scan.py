@@ -490,20 +490,25 @@ def _unbleed(reg: np.ndarray, centre: tuple[float, float], r_px: float, pack: np
         mine = ok[9 * k:9 * k + 9]
         if mine.sum() >= 5:
             per_sector[k] = step(np.median(rays[9 * k:9 * k + 9][mine], axis=0), sigma)[1][1]
-    jj = np.arange(h, dtype=np.float32)[:, None]
-    ii = np.arange(w, dtype=np.float32)[None, :]
-    dy, dx = jj - np.float32(centre[0]), ii - np.float32(centre[1])
+    # the packing pixels within 3.5 sigma of the circle, in the box that holds them
+    reach = r_px + 3.5 * sigma + 1.0 if static_inside else r_px + 1.0
+    y0, x0 = max(0, int(centre[0] - reach)), max(0, int(centre[1] - reach))
+    y1, x1 = min(h, int(centre[0] + reach) + 2), min(w, int(centre[1] + reach) + 2)
+    by, bx = np.nonzero(pack[y0:y1, x0:x1])
+    dy = (by + y0).astype(np.float32) - np.float32(centre[0])
+    dx = (bx + x0).astype(np.float32) - np.float32(centre[1])
     r = np.hypot(dy, dx)
     s = r - np.float32(r_px) if static_inside else np.float32(r_px) - r
-    band = pack & (s < 3.5 * sigma)
-    wgt = np.minimum(_static_share(s[band], sigma, r_px, static_inside), 0.45).astype(np.float32)
+    near = s < 3.5 * sigma
+    s, dy, dx, by, bx = s[near], dy[near], dx[near], by[near] + y0, bx[near] + x0
+    wgt = np.minimum(_static_share(s, sigma, r_px, static_inside), 0.45).astype(np.float32)
     # sector k holds the rays 9k..9k+8: its middle is ray 9k+4
-    pos = (np.arctan2(dy, dx)[band] % (2 * np.pi)) / (2 * np.pi) * n_rays / 9 - 4 / 9
+    pos = (np.arctan2(dy, dx) % (2 * np.pi)) / (2 * np.pi) * n_rays / 9 - 4 / 9
     k0 = np.floor(pos).astype(np.int64)
     f = (pos - k0).astype(np.float32)
     level = ((1 - f) * per_sector[k0 % sectors] + f * per_sector[(k0 + 1) % sectors]).astype(np.float32)
     out = reg.copy()
-    out[band] = (reg[band] - wgt * level) / (1 - wgt)
+    out[by, bx] = (reg[by, bx] - wgt * level) / (1 - wgt)
     return out, sigma
 
 
