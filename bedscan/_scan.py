@@ -525,7 +525,7 @@ CLIPPED_MAX = 0.01
 """Largest median share of the packing space at the camera's top code before the stack is
 flagged. Where glare or overexposure clips the bright phase, its grey is a bound, not a level,
 and the threshold there rests on the level surface fitted around the clipped patch: the
-``glare`` style, clipping 5.4 % of a bed of 5.3 mm pellets, reads that bed's voidage 0.0056
+``glare`` style, clipping 5.4 % of a bed of 5.3 mm pellets, reads that bed's voidage 0.0061
 low on 8 sections with every phase-split check quiet: under the glare's middle the split falls
 at a raw grey of 0.74-0.77 where the drawn truth's best split is 0.78-0.81 (the pellets' unclipped
 level there about 1.08, above what the surface around the patch or the contrast outside it

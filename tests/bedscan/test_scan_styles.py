@@ -251,7 +251,7 @@ def test_a_tube_that_loses_its_ring_on_two_sections_is_still_one_of_the_tubes(be
 def test_glare_that_clips_the_pellets_is_flagged(bench_beds, tmp_path):
     # the glare style's spot drives the pellets under it past the camera's top code on 5.4 %
     # of the packing; on 8 sections of 5.3 mm pellets the glare's middle reads too solid (bulk
-    # voidage 0.0056 low), with every phase-split check quiet: the clipping is what tells
+    # voidage 0.0061 low), with every phase-split check quiet: the clipping is what tells
     bed = bench_beds["OA2"]
     drawn, measured = _run(bed, tmp_path, "glare", list(STYLES).index("glare"))
     conf = measured.provenance["confidence"]
