@@ -427,7 +427,7 @@ def _static_share(s: np.ndarray, sigma: float, r_px: float, static_inside: bool)
     ``Phi(-s / sigma)``, with the circle's curvature to first order (``sigma / 2r`` times the
     normal density: the share of a disc's light just outside it is smaller than a half-plane's,
     that of the light outside a circle just inside it larger; 0.021 at the edge of a tube of
-    19 px under a blur of 2 px)."""
+    radius 19 px under a blur of 2 px)."""
     from scipy.special import ndtr
 
     curv = sigma / (2.0 * r_px) * np.exp(-0.5 * (s / sigma) ** 2) / math.sqrt(2 * math.pi)
@@ -443,25 +443,30 @@ def _unbleed(reg: np.ndarray, centre: tuple[float, float], r_px: float, pack: np
     (static inside its circle) into the first pixels of the packing; a
     material much brighter or darker than the resin then makes them look like
     the other phase. With ``s`` the distance from the circle into the
-    packing, the median profile over rays from :data:`_UNBLEED_STATIC_PX` into
-    the static side to :data:`_UNBLEED_INSIDE_PX` into the packing is fitted
-    with a blurred step ``a (1 - w) + b w`` (``a`` the packing's grey, ``b``
-    the static material's, ``w`` the static side's share of the light,
+    packing, the median profile over 180 rays from :data:`_UNBLEED_STATIC_PX`
+    into the static side (at most 0.9 of a tube's radius) to
+    :data:`_UNBLEED_INSIDE_PX` into the packing is fitted with a blurred step
+    ``a (1 - w) + b w`` (``a`` the packing's grey, ``b`` the static
+    material's, ``w`` the static side's share of the light,
     :func:`_static_share`); in the packing, where a share ``w`` of a pixel's
-    light is the static material's,
-    the pixel becomes ``(I - w b) / (1 - w)`` (``w`` at most 0.45). ``b`` is
-    fitted in each of ``sectors`` sectors of the circle (the whole circle's
-    where a sector has under half its rays in the frame) and interpolated in
-    angle between the sectors' middles, since the light on the material is
-    uneven. ``sigma`` given: only the levels are fitted (the scan passes the
-    median over sections of their own wall fits: one section's is pulled about
-    by the pellets next to the wall, and a tube's circle is too short to fit
-    one). Returns the slice and ``sigma`` (None when no step fits).
+    light is the static material's, the pixel becomes ``(I - w b) / (1 - w)``
+    (``w`` at most 0.45). ``b`` is fitted in each of ``sectors`` equal sectors
+    of the circle (a divisor of 180), since the light on the material is
+    uneven, and interpolated in angle between the sectors' middles; a sector
+    with under half its rays in the frame takes its level from the nearest
+    sectors that have them. ``sigma`` given: only the levels are fitted (the
+    scan passes the median over sections of their own wall fits: one
+    section's is pulled about by the pellets next to the wall, and a tube's
+    circle is too short to fit one). ``pack`` holds the packing pixels, all on
+    the packing's side of the circle (inside the wall; outside a tube).
+    Returns the slice and ``sigma`` (None where under a quarter of the rays
+    lie in the frame).
     """
     h, w = reg.shape
-    s_px = np.arange(-_UNBLEED_STATIC_PX, _UNBLEED_INSIDE_PX + 1e-9, 0.5)
+    n_rays, per = 180, 180 // sectors
+    depth = min(_UNBLEED_STATIC_PX, 0.9 * r_px) if static_inside else _UNBLEED_STATIC_PX
+    s_px = np.arange(-depth, _UNBLEED_INSIDE_PX + 1e-9, 0.5)
     radii = r_px + s_px if static_inside else r_px - s_px
-    n_rays = 9 * sectors
     ang = np.linspace(0, 2 * np.pi, n_rays, endpoint=False)
     sy = (centre[0] + np.sin(ang)[:, None] * radii[None, :]).astype(np.float32)
     sx = (centre[1] + np.cos(ang)[:, None] * radii[None, :]).astype(np.float32)
@@ -483,13 +488,14 @@ def _unbleed(reg: np.ndarray, centre: tuple[float, float], r_px: float, pack: np
     sigma = float(sigma)
     if abs(b - a) < 1e-3:
         return reg, sigma
-    # the static level of each sector (its rays' median profile), the whole circle's where
-    # the frame cuts a sector
-    per_sector = np.full(sectors, float(b))
-    for k in range(sectors):
-        mine = ok[9 * k:9 * k + 9]
-        if mine.sum() >= 5:
-            per_sector[k] = step(np.median(rays[9 * k:9 * k + 9][mine], axis=0), sigma)[1][1]
+    # the static level of each sector (its rays' median profile); a sector the frame cuts
+    # takes it from the nearest sectors it does not
+    seen = [k for k in range(sectors) if ok[per * k:per * (k + 1)].sum() * 2 >= per]
+    if not seen:
+        return reg, sigma
+    levels = [step(np.median(rays[per * k:per * (k + 1)][ok[per * k:per * (k + 1)]], axis=0), sigma)[1][1]
+              for k in seen]
+    per_sector = np.interp(np.arange(sectors), seen, levels, period=sectors)
     # the packing pixels within 3.5 sigma of the circle, in the box that holds them
     reach = r_px + 3.5 * sigma + 1.0 if static_inside else r_px + 1.0
     y0, x0 = max(0, int(centre[0] - reach)), max(0, int(centre[1] - reach))
@@ -502,8 +508,8 @@ def _unbleed(reg: np.ndarray, centre: tuple[float, float], r_px: float, pack: np
     near = s < 3.5 * sigma
     s, dy, dx, by, bx = s[near], dy[near], dx[near], by[near] + y0, bx[near] + x0
     wgt = np.minimum(_static_share(s, sigma, r_px, static_inside), 0.45).astype(np.float32)
-    # sector k holds the rays 9k..9k+8: its middle is ray 9k+4
-    pos = (np.arctan2(dy, dx) % (2 * np.pi)) / (2 * np.pi) * n_rays / 9 - 4 / 9
+    # sector k holds the rays per k .. per (k + 1) - 1: its middle is ray per k + (per - 1) / 2
+    pos = ((np.arctan2(dy, dx) % (2 * np.pi)) / (2 * np.pi) * n_rays - (per - 1) / 2) / per
     k0 = np.floor(pos).astype(np.int64)
     f = (pos - k0).astype(np.float32)
     level = ((1 - f) * per_sector[k0 % sectors] + f * per_sector[(k0 + 1) % sectors]).astype(np.float32)

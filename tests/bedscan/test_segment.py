@@ -210,7 +210,8 @@ def _blurred_circle(shape, centre, r, inside, outside, sigma, supersample=4):
 def test_unbleed_takes_an_unevenly_lit_walls_light_out_of_the_packing(sectors, limit):
     # packing of one grey inside a wall lit unevenly round the circle (0.62 to 0.92): in the
     # packing's first pixels the wall's light is taken out sector by sector; one level for
-    # the whole circle leaves the bright side's light in and takes too much out on the dark side
+    # the whole circle (the same 180 rays) leaves the bright side's light in and takes too much
+    # out on the dark side
     from bedscan._scan import _unbleed
 
     shape, centre, r, sigma = (160, 160), (79.5, 80.3), 62.0, 1.6
@@ -250,14 +251,40 @@ def test_unbleed_takes_a_tubes_light_out_of_the_packing_around_it():
 
 
 def test_denoising_mixes_no_wall_or_tube_grey_into_the_packing():
-    # uniform packing next to a black wall: a plain blur darkens its first pixels, the
-    # packing-only blur keeps them at the packing's grey
+    # packing of varying grey next to a black wall: a plain blur darkens its first pixels, the
+    # packing-only blur keeps them at the packing's own grey (a weighted mean of packing
+    # pixels), and away from the wall it is the plain blur
     from bedscan._segment import _masked_blur
 
-    shape, centre, r = (120, 120), (59.5, 59.5), 50.0
+    shape, centre, r, sigma = (120, 120), (59.5, 59.5), 50.0, 0.7
     pack, _ = packing_masks(shape, centre, r, [])
-    img = np.where(pack, np.float32(0.6), np.float32(0.0)).astype(np.float32)
-    plain = cv2.GaussianBlur(img, (0, 0), 0.7)
-    masked = _masked_blur(img, pack, 0.7)
-    assert (0.6 - plain[pack]).max() > 0.1
-    assert np.abs(masked[pack] - 0.6).max() < 1e-5
+    rng = np.random.default_rng(5)
+    grey = (0.6 + 0.1 * rng.standard_normal(shape)).astype(np.float32)
+    img = np.where(pack, grey, np.float32(0.0)).astype(np.float32)
+    plain = cv2.GaussianBlur(img, (0, 0), sigma)
+    masked = _masked_blur(img, pack, sigma)
+    jj, ii = np.nonzero(pack)
+    s = r - np.hypot(jj - centre[0], ii - centre[1])
+    edge, far = s < 1.0, s > 4 * sigma
+    assert (masked[jj, ii][edge] - plain[jj, ii][edge]).mean() > 0.1
+    assert abs(float(masked[jj, ii][edge].mean()) - 0.6) < 0.02
+    assert np.abs(masked[jj, ii][far] - plain[jj, ii][far]).max() < 1e-4
+    assert np.array_equal(masked[~pack], plain[~pack])
+
+
+def test_unbleed_where_the_frame_cuts_the_wall_takes_the_level_from_the_sectors_beside():
+    # the column off the frame's left edge, its wall lit from 0.62 (left) to 0.92 (right): the
+    # sectors the frame cuts take their level from the nearest whole ones, not the circle's
+    from bedscan._scan import _unbleed
+
+    shape, centre, r, sigma = (160, 160), (79.5, 66.0), 62.0, 1.6
+    img = _blurred_circle(shape, centre, r, 0.40, lambda t: 0.77 + 0.15 * np.cos(t), sigma)
+    pack, _ = packing_masks(shape, centre, r, [])
+    out, fitted = _unbleed(img, centre, r, pack, sigma=sigma)
+    assert fitted == sigma
+    jj, ii = np.nonzero(pack)
+    s = r - np.hypot(jj - centre[0], ii - centre[1])
+    near = (s > 0.5) & (s < 3.0)
+    err = np.abs(out[jj, ii][near] - 0.40)
+    assert np.abs(img[jj, ii][near] - 0.40).max() > 0.12
+    assert err.max() < 0.03 and err.mean() < 0.006
