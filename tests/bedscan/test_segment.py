@@ -212,12 +212,12 @@ def test_unbleed_takes_an_unevenly_lit_walls_light_out_of_the_packing(sectors, l
     # packing's first pixels the wall's light is taken out sector by sector; one level for
     # the whole circle (the same 180 rays) leaves the bright side's light in and takes too much
     # out on the dark side
-    from bedscan._scan import _unbleed
+    from bedscan._unbleed import unbleed
 
     shape, centre, r, sigma = (160, 160), (79.5, 80.3), 62.0, 1.6
     img = _blurred_circle(shape, centre, r, 0.40, lambda t: 0.77 + 0.15 * np.cos(t), sigma)
     pack, _ = packing_masks(shape, centre, r, [])
-    out, fitted = _unbleed(img, centre, r, pack, sectors=sectors)
+    out, fitted = unbleed(img, centre, r, pack, sectors=sectors)
     assert fitted == pytest.approx(sigma, abs=0.15)
     jj, ii = np.nonzero(pack)
     s = r - np.hypot(jj - centre[0], ii - centre[1])
@@ -235,12 +235,12 @@ def test_unbleed_takes_an_unevenly_lit_walls_light_out_of_the_packing(sectors, l
 def test_unbleed_takes_a_tubes_light_out_of_the_packing_around_it():
     # a dark rod (static inside its circle) in bright packing, the lens's sigma given: the
     # packing's first 4 px read up to 0.2 dark before
-    from bedscan._scan import _unbleed
+    from bedscan._unbleed import unbleed
 
     shape, centre, r, sigma = (100, 100), (49.7, 50.2), 20.0, 1.8
     img = _blurred_circle(shape, centre, r, 0.12, 0.75, sigma)
     pack = ~packing_masks(shape, centre, r, [])[0]
-    out, fitted = _unbleed(img, centre, r, pack, sigma=sigma, static_inside=True, sectors=4)
+    out, fitted = unbleed(img, centre, r, pack, sigma=sigma, static_inside=True, sectors=4)
     assert fitted == sigma
     jj, ii = np.nonzero(pack)
     s = np.hypot(jj - centre[0], ii - centre[1]) - r
@@ -275,12 +275,12 @@ def test_denoising_mixes_no_wall_or_tube_grey_into_the_packing():
 def test_unbleed_where_the_frame_cuts_the_wall_takes_the_level_from_the_sectors_beside():
     # the column off the frame's left edge, its wall lit from 0.62 (left) to 0.92 (right): the
     # sectors the frame cuts take their level from the nearest whole ones, not the circle's
-    from bedscan._scan import _unbleed
+    from bedscan._unbleed import unbleed
 
     shape, centre, r, sigma = (160, 160), (79.5, 66.0), 62.0, 1.6
     img = _blurred_circle(shape, centre, r, 0.40, lambda t: 0.77 + 0.15 * np.cos(t), sigma)
     pack, _ = packing_masks(shape, centre, r, [])
-    out, fitted = _unbleed(img, centre, r, pack, sigma=sigma)
+    out, fitted = unbleed(img, centre, r, pack, sigma=sigma)
     assert fitted == sigma
     jj, ii = np.nonzero(pack)
     s = r - np.hypot(jj - centre[0], ii - centre[1])
