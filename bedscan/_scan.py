@@ -40,7 +40,7 @@ from ._scan_tubes import fit_tubes
 from ._segment import (OVERLAP_BAND, colour_weights, fisher_ratio, packing_masks, phase_plane,
                        segment_slice, solid_side)
 from ._threads import in_order, use_threads
-from ._unbleed import TUBE_SECTORS, unbleed
+from ._unbleed import TUBE_SECTORS, Unbleed, wall_blur
 
 __all__ = ["scan", "preview", "scan_confidence"]
 
@@ -337,25 +337,26 @@ def _segment_stack(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: f
 
     # the wall's blur: one lens for the stack, so the median of up to 12 sections' own fits
     probe = np.unique(np.linspace(0, n - 1, min(n, 12)).round().astype(int))
-    sigmas = [sg for sg in in_order(lambda i: unbleed(registered(probe[i]), wall.ref,
-                                                      wall.radius_px, pack)[1], len(probe))
-              if sg is not None]
+    sigmas = [sg for sg in in_order(lambda i: wall_blur(registered(probe[i]), wall.ref, wall.radius_px),
+                                    len(probe)) if sg is not None]
     blur = float(np.median(sigmas)) if sigmas else None
+    # the wall's light, then each tube's, taken out of the packing next to them: what is the
+    # same on every section (the rays, the pixels near each circle, their shares) worked out once
+    unbleeds = [] if blur is None else (
+        [Unbleed((h, w), wall.ref, wall.radius_px, pack, blur)]
+        + [Unbleed((h, w), (ty, tx), tr, pack, blur, static_inside=True, sectors=TUBE_SECTORS)
+           for ty, tx, tr in tubes_full])
+    bleed = blur if unbleeds and unbleeds[0].usable else None
 
-    def segmented(k: int, bright_solid: bool) -> tuple[Any, float | None]:
+    def segmented(k: int, bright_solid: bool) -> Any:
         reg = registered(k)
-        bleed = None
-        if blur is not None:
-            # the wall's light, then each tube's, taken out of the packing next to them
-            reg, bleed = unbleed(reg, wall.ref, wall.radius_px, pack, sigma=blur)
-            for ty, tx, tr in tubes_full:
-                reg = unbleed(reg, (ty, tx), tr, pack, sigma=blur, static_inside=True,
-                              sectors=TUBE_SECTORS)[0]
+        for fix in unbleeds:
+            reg = fix(reg)
         try:
             return segment_slice(reg, pack, stats_mask, threshold=threshold, denoise_px=denoise_px,
                                  illumination_degree=illumination_degree, min_area_px=min_area,
                                  delta_fraction=qa_delta, bright_solid=bright_solid,
-                                 bubble_area_px=bubble_area, axis=wall.ref), bleed
+                                 bubble_area_px=bubble_area, axis=wall.ref)
         except ValueError as exc:
             raise ScanError(f"{label(k)}: cannot segment ({exc})") from None
 
@@ -364,13 +365,13 @@ def _segment_stack(secs: Sections, wall: WallFit, tubes: TubeFit, *, pixel_mm: f
         # glare and uneven light move a raw split far from the phases' own
         near, bulk = _side_bands((h, w), wall.ref, wall.radius_px, stats_mask, pixel_mm, particle_mm)
         side = np.unique(np.linspace(0, n - 1, min(n, 3)).round().astype(int))
-        brights = [seg.solid for seg, _ in in_order(lambda i: segmented(side[i], True), len(side))]
+        brights = [seg.solid for seg in in_order(lambda i: segmented(side[i], True), len(side))]
         bright, margin = solid_side(np.stack(brights), near, bulk)
     else:
         bright, margin = solid == "bright", 0.0
 
     # the clipped share beside each section's segmentation, on the same threads
-    for k, ((seg, bleed), clipped) in enumerate(in_order(lambda i: (segmented(i, bright), clipped_share(i)), n)):
+    for k, (seg, clipped) in enumerate(in_order(lambda i: (segmented(i, bright), clipped_share(i)), n)):
         flags = wall.flags[k]
         if seg.automatic and not (np.isfinite(seg.level_void) and np.isfinite(seg.level_solid)):
             flags.append("one-phase")

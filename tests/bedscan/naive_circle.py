@@ -32,7 +32,9 @@ def disc_image(shape: tuple[int, int], discs: list[tuple[float, float, float, fl
     """Anti-aliased grey image of discs ``(cy, cx, r, value)`` drawn in order over a background.
 
     Pixel ``(j, i)`` covers ``[j - .5, j + .5] x [i - .5, i + .5]``; coverage by
-    brute-force supersampling.
+    brute-force supersampling. A ``value`` may be a function of the angle
+    about the disc's centre (``arctan2(y - cy, x - cx)``), for a disc lit
+    unevenly round its centre.
     """
     h, w = shape
     s = supersample
@@ -41,6 +43,7 @@ def disc_image(shape: tuple[int, int], discs: list[tuple[float, float, float, fl
     xx = (np.arange(w)[:, None] + sub[None, :]).ravel()
     img = np.full((h * s, w * s), background, np.float64)
     for cy, cx, r, v in discs:
-        inside = np.hypot(yy[:, None] - cy, xx[None, :] - cx) <= r
-        img[inside] = v
+        dy, dx = yy[:, None] - cy, xx[None, :] - cx
+        inside = np.hypot(dy, dx) <= r
+        img[inside] = v(np.arctan2(dy, dx))[inside] if callable(v) else v
     return img.reshape(h, s, w, s).mean(axis=(1, 3)).astype(np.float32)

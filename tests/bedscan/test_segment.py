@@ -193,16 +193,12 @@ def test_only_the_channels_the_grey_is_made_of_count_as_clipped():
     assert _at_top_code(grey, np.ones(1)).tolist() == [[1, 1], [0, 0]]
 
 
-def _blurred_circle(shape, centre, r, inside, outside, sigma, supersample=4):
-    """A circle of grey ``inside`` (array over the angle, or a number) in ``outside``, drawn
-    with area coverage and then blurred: the obvious construction, pixel by pixel."""
-    h, w = shape
-    sub = (np.arange(h * supersample) + 0.5) / supersample - 0.5
-    yy, xx = sub[:, None] - centre[0], sub[None, :] - centre[1]
-    theta = np.arctan2(yy, xx)
-    val = np.where(np.hypot(yy, xx) <= r, inside(theta) if callable(inside) else inside,
-                   outside(theta) if callable(outside) else outside)
-    img = val.reshape(h, supersample, w, supersample).mean(axis=(1, 3)).astype(np.float32)
+def _blurred_circle(shape, centre, r, inside, outside, sigma):
+    """A circle of grey ``inside`` in ``outside`` (numbers, or functions of the angle about the
+    centre) drawn with area coverage, then blurred."""
+    everywhere = float(np.hypot(*shape)) + abs(centre[0]) + abs(centre[1])
+    img = disc_image(shape, [(centre[0], centre[1], everywhere, outside), (centre[0], centre[1], r, inside)],
+                     0.0, supersample=4)
     return cv2.GaussianBlur(img, (0, 0), sigma)
 
 
@@ -212,13 +208,14 @@ def test_unbleed_takes_an_unevenly_lit_walls_light_out_of_the_packing(sectors, l
     # packing's first pixels the wall's light is taken out sector by sector; one level for
     # the whole circle (the same 180 rays) leaves the bright side's light in and takes too much
     # out on the dark side
-    from bedscan._unbleed import unbleed
+    from bedscan._unbleed import Unbleed, wall_blur
 
     shape, centre, r, sigma = (160, 160), (79.5, 80.3), 62.0, 1.6
     img = _blurred_circle(shape, centre, r, 0.40, lambda t: 0.77 + 0.15 * np.cos(t), sigma)
     pack, _ = packing_masks(shape, centre, r, [])
-    out, fitted = unbleed(img, centre, r, pack, sectors=sectors)
+    fitted = wall_blur(img, centre, r)
     assert fitted == pytest.approx(sigma, abs=0.15)
+    out = Unbleed(shape, centre, r, pack, fitted, sectors=sectors)(img)
     jj, ii = np.nonzero(pack)
     s = r - np.hypot(jj - centre[0], ii - centre[1])
     near = (s > 0.5) & (s < 3.0)
@@ -235,13 +232,14 @@ def test_unbleed_takes_an_unevenly_lit_walls_light_out_of_the_packing(sectors, l
 def test_unbleed_takes_a_tubes_light_out_of_the_packing_around_it():
     # a dark rod (static inside its circle) in bright packing, the lens's sigma given: the
     # packing's first 4 px read up to 0.2 dark before
-    from bedscan._unbleed import unbleed
+    from bedscan._unbleed import Unbleed
 
     shape, centre, r, sigma = (100, 100), (49.7, 50.2), 20.0, 1.8
     img = _blurred_circle(shape, centre, r, 0.12, 0.75, sigma)
     pack = ~packing_masks(shape, centre, r, [])[0]
-    out, fitted = unbleed(img, centre, r, pack, sigma=sigma, static_inside=True, sectors=4)
-    assert fitted == sigma
+    fix = Unbleed(shape, centre, r, pack, sigma, static_inside=True, sectors=4)
+    assert fix.usable
+    out = fix(img)
     jj, ii = np.nonzero(pack)
     s = np.hypot(jj - centre[0], ii - centre[1]) - r
     near = (s > 0.5) & (s < 4.0)
@@ -275,13 +273,14 @@ def test_denoising_mixes_no_wall_or_tube_grey_into_the_packing():
 def test_unbleed_where_the_frame_cuts_the_wall_takes_the_level_from_the_sectors_beside():
     # the column off the frame's left edge, its wall lit from 0.62 (left) to 0.92 (right): the
     # sectors the frame cuts take their level from the nearest whole ones, not the circle's
-    from bedscan._unbleed import unbleed
+    from bedscan._unbleed import Unbleed
 
     shape, centre, r, sigma = (160, 160), (79.5, 66.0), 62.0, 1.6
     img = _blurred_circle(shape, centre, r, 0.40, lambda t: 0.77 + 0.15 * np.cos(t), sigma)
     pack, _ = packing_masks(shape, centre, r, [])
-    out, fitted = unbleed(img, centre, r, pack, sigma=sigma)
-    assert fitted == sigma
+    fix = Unbleed(shape, centre, r, pack, sigma)
+    assert fix.usable
+    out = fix(img)
     jj, ii = np.nonzero(pack)
     s = r - np.hypot(jj - centre[0], ii - centre[1])
     near = (s > 0.5) & (s < 3.0)
